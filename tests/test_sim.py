@@ -210,7 +210,8 @@ def test_scenarios_structure():
     # every event leaves at least 10 s before the next (the recovery window of the issue)
     for seg in tr.segments() + di.segments():
         assert seg[1] - seg[0] >= 10.0 - 1e-9
-    np.testing.assert_allclose(tr.r([0, 9.99, 10.0, 35.0, 55.0, 69.0]), [0, 0, 0.2, -0.6, -0.2, 0])
+    np.testing.assert_allclose(tr.r([0, 9.99, 10.0, 35.0, 55.0, 69.0]), [0, 0, 0.1, -0.6, -0.1, 0])
+    np.testing.assert_allclose(tracking(step_g=0.2).r([15.0, 55.0]), [0.2, -0.2])
     assert small_step(0.1).r(0.0) == 0.1
 
 
@@ -346,3 +347,18 @@ def test_simulate_command_json(tmp_path, capsys):
     assert row["segments"][0]["kind"] == "input" and row["saturated"] is False
     assert rrd_contents(rrd)["/case_000/n_z"]["Scalars:scalars"] == 1201
     assert main(["simulate", "--controller", "no-such-controller", "--json"]) == 2
+
+
+def test_simulate_command_step_size(capsys):
+    import json
+
+    from ghame_lib.cli import main
+
+    rc = main(["simulate", "--cases", "nominal", "--step-g", "0.2", "--duration-s", "12", "--json"])
+    assert rc == 0
+    out = json.loads(capsys.readouterr().out)
+    assert [10.0, 0.2] in out["reference_steps_g"] and [50.0, -0.2] in out["reference_steps_g"]
+    capsys.readouterr()
+    assert main(["simulate", "--scenario", "disturbance", "--step-g", "0.2", "--json"]) == 2
+    assert "tracking scenario only" in capsys.readouterr().err
+    assert main(["simulate", "--step-g", "-1", "--json"]) == 2

@@ -14,6 +14,8 @@ def add_arguments(p):
                    help="thesis-nominal, thesis-grid (default), ours-nominal, ours-grid (our tuned designs, cached) or a controller JSON FILE")
     p.add_argument("--scenario", default="tracking", choices=["tracking", "disturbance"],
                    help="reference tracking (Fig. 20) or disturbance rejection (Fig. 21)")
+    p.add_argument("--step-g", type=float, default=None, metavar="G",
+                   help="size of the reachable tracking steps [g] (default 0.1; tracking scenario only)")
     p.add_argument("--rrd", default=None, metavar="FILE", help="write the batch to a rerun recording")
     p.add_argument("--rrd-every", type=int, default=1, metavar="N",
                    help="log every N-th sample to the recording (default 1: all, 100 Hz)")
@@ -50,6 +52,15 @@ def run(args) -> dict:
         raise ValueError(f"dt = {dt} s must be in (0, {sweep.SAMPLE_TIME}] s and divide the sample time")
     cases = sweep.sweep_cases() if args.cases == "sweep" else [sweep.nominal_case()]
     scenario = sweep.get_scenario(args.scenario)
+    step_g = getattr(args, "step_g", None)
+    if step_g is not None:
+        if args.scenario != "tracking":
+            raise ValueError("--step-g applies to the tracking scenario only")
+        if not 0.0 < step_g <= 1.0:
+            raise ValueError(f"step_g = {step_g} g must be in (0, 1]")
+        from ghame_lib.sim.scenarios import tracking
+
+        scenario = tracking(step_g=step_g)
     if args.duration_s is not None:
         if not 0.0 < args.duration_s <= scenario.duration_s:
             raise ValueError(f"duration_s = {args.duration_s} must be in (0, {scenario.duration_s:g}] s")
@@ -60,6 +71,7 @@ def run(args) -> dict:
     out = {
         "controller": ctrl,
         "scenario": args.scenario,
+        "reference_steps_g": [list(e) for e in scenario.reference],
         "duration_s": sr.scenario.duration_s,
         "cases": len(cases),
         "dt_s": dt,

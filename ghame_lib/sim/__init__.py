@@ -4,8 +4,10 @@ Modules: :mod:`~ghame_lib.sim.simulate` (fixed-step batched RK4 or Heun with a s
 controller and per-case failure detection), :mod:`~ghame_lib.sim.fcs` (the
 FCS of thesis Fig. 19), :mod:`~ghame_lib.sim.scenarios` (reference and
 disturbance sequences), :mod:`~ghame_lib.sim.sweep` (the 65-case sweep on
-the 6-DoF model), :mod:`~ghame_lib.sim.record` (rerun ``.rrd`` logging) and
-:mod:`~ghame_lib.sim.plots` (the figures of thesis Figs. 20-21).
+the 6-DoF model), :mod:`~ghame_lib.sim.tracking` (tracking error against step
+size, and its quasi-steady budget), :mod:`~ghame_lib.sim.record` (rerun
+``.rrd`` logging) and :mod:`~ghame_lib.sim.plots` (the figures of thesis
+Figs. 20-21).
 """
 
 from ghame_lib.sim.simulate import Failure, SimResult, integrate, rk4_step, simulate_sampled

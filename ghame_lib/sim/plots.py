@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["plot_responses", "plot_scenario"]
+__all__ = ["plot_responses", "plot_scenario", "plot_amplitude_study"]
 
 _DEG = 180.0 / np.pi
 
@@ -68,4 +68,26 @@ def plot_scenario(scenario, ax=None):
     ax.set_title(f"scenario '{scenario.name}'")
     ax.grid(True, alpha=0.3)
     ax.legend(loc="lower left", fontsize="small")
+    return ax
+
+
+def plot_amplitude_study(study, tol_g: float = 0.005, ax=None):
+    """Largest end-of-window error of each reachable step against the step size.
+
+    ``study`` is the output of :func:`ghame_lib.sim.tracking.amplitude_study`;
+    errors are drawn in milli-g, with the tolerance ``tol_g`` [g] dashed.
+    """
+    import matplotlib.pyplot as plt
+
+    if ax is None:
+        _, ax = plt.subplots(figsize=(7, 3.5))
+    sizes = [s["step_g"] for s in study]
+    for t_s in study[0]["worst_error_g"]:
+        ax.plot(sizes, [1e3 * s["worst_error_g"][t_s] for s in study], "o-", ms=4,
+                label=f"step at {t_s:g} s")
+    ax.axhline(1e3 * tol_g, color="k", ls="--", label=f"tolerance {1e3 * tol_g:g} milli-g")
+    ax.set_xlabel("reachable step size [g]")
+    ax.set_ylabel("largest error 10 s after the step [milli-g]")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize="small")
     return ax

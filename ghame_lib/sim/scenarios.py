@@ -10,10 +10,16 @@ event (zero before the first).
 The thesis does not print its step sizes (they are read from its figures);
 the values here are ours and chosen to show the same things:
 
-* ``tracking``: 0.2 g up and back, a large pull-up at 30 s that the weakest
-  cases cannot reach with +-20 deg of elevon (the achievable ``n_z`` shrinks
-  with dynamic pressure and with ``C_mde``), back to trim, then 0.2 g down and
-  back; 70 s in all.
+* ``tracking``: 0.1 g up and back, a large push-over (-0.6 g) at 30 s that
+  the weakest cases cannot reach with +-20 deg of elevon (the achievable
+  ``n_z`` shrinks with dynamic pressure and with ``C_mde``), back to trim,
+  then 0.1 g down and back; 70 s in all.  The reachable steps are as large
+  as the output disturbance and the small-signal check (0.1 g), so that the
+  0.005 g tracking band is 5 % of the step.  A held ``n_z`` step turns the
+  flight path and, at fixed throttle, bleeds or gains speed; the resulting
+  quasi-steady error grows with the step (:mod:`ghame_lib.sim.tracking`),
+  and with 0.2 g steps it exceeds 0.005 g in a few heavy, slow cases (the
+  simulation chapter shows this study).
 * ``disturbance``: two input disturbances (+1 deg on both elevons, then
   removed), three output disturbances (+0.1 g, -0.1 g, removed), then a joint
   input/output disturbance whose two effects on ``n_z`` add up
@@ -103,11 +109,19 @@ class Scenario:
 DEG = np.pi / 180.0
 
 
-def tracking(large_step_g: float = -0.6) -> Scenario:
-    """Reference tracking (thesis Fig. 20); ``large_step_g`` is the command at 30 s."""
+def tracking(step_g: float = 0.1, large_step_g: float = -0.6) -> Scenario:
+    """Reference tracking (thesis Fig. 20).
+
+    ``+step_g`` at 10 s, back at 20 s, the unreachable ``large_step_g`` at
+    30 s, back at 40 s, ``-step_g`` at 50 s and back at 60 s [g].
+    """
+    for name, v in (("step_g", step_g), ("large_step_g", large_step_g)):
+        if not np.isfinite(v):
+            raise ValueError(f"{name} = {v} must be finite [g]")
     return Scenario(
         "tracking", 70.0,
-        reference=((10.0, 0.2), (20.0, 0.0), (30.0, large_step_g), (40.0, 0.0), (50.0, -0.2), (60.0, 0.0)),
+        reference=((10.0, step_g), (20.0, 0.0), (30.0, large_step_g), (40.0, 0.0), (50.0, -step_g),
+                   (60.0, 0.0)),
         unreachable=(30.0,),
     )
 
