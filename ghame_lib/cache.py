@@ -18,6 +18,7 @@ import hashlib
 import json
 import os
 import pickle
+import re
 from functools import lru_cache
 from pathlib import Path
 
@@ -32,14 +33,15 @@ def cache_dir() -> Path:
     return Path(root) if root else PACKAGE_ROOT.parent / ".cache"
 
 
-@lru_cache(maxsize=1)
-def source_hash() -> str:
-    """SHA-256 over the paths and contents of the ``.py`` files of ``ghame_lib`` that compute
-    (all but :data:`PRESENTATION`), and of its data decks."""
+@lru_cache(maxsize=4)
+def source_hash(exclude: tuple = PRESENTATION) -> str:
+    """SHA-256 over the paths and contents of the ``.py`` files of ``ghame_lib`` and of its
+    data decks, leaving out ``exclude`` (top-level names or package-relative POSIX paths;
+    default :data:`PRESENTATION`: only the code that computes)."""
     h = hashlib.sha256()
     for p in sorted(PACKAGE_ROOT.rglob("*.py")):
         rel = p.relative_to(PACKAGE_ROOT)
-        if "__pycache__" in p.parts or rel.parts[0] in PRESENTATION:
+        if "__pycache__" in p.parts or rel.parts[0] in exclude or rel.as_posix() in exclude:
             continue
         h.update(str(rel).encode())
         h.update(p.read_bytes())
@@ -55,7 +57,7 @@ def cache_key(name: str, inputs: dict) -> str:
     return hashlib.sha256(blob.encode()).hexdigest()[:20]
 
 
-def cached(name: str, inputs: dict, compute, use_cache: bool = True):
+def cached(name: str, inputs: dict, compute, use_cache: bool = True, prune: bool = False):
     """``compute()``, stored as a pickle under :func:`cache_dir` and reused when valid.
 
     Parameters
@@ -68,6 +70,9 @@ def cached(name: str, inputs: dict, compute, use_cache: bool = True):
         Zero-argument function returning a picklable result.
     use_cache : bool
         ``False`` always recomputes (and does not write).
+    prune : bool
+        After writing a new entry, delete the other entries of the same ``name``
+        (for families with one live entry, such as the report's).
 
     Returns
     -------
@@ -92,6 +97,16 @@ def cached(name: str, inputs: dict, compute, use_cache: bool = True):
             with open(tmp, "wb") as fh:
                 pickle.dump(result, fh)
             tmp.replace(path)
+            if prune:
+                _prune(folder, name, path)
             return result, False
         finally:
             fcntl.flock(lock, fcntl.LOCK_UN)
+
+
+def _prune(folder: Path, name: str, keep: Path) -> None:
+    """Delete the entries of family ``name`` other than ``keep`` (lock files stay: one may be held)."""
+    pattern = re.compile(re.escape(name) + r"-[0-9a-f]{20}\.pkl")
+    for old in folder.glob(f"{name}-*.pkl"):
+        if old != keep and pattern.fullmatch(old.name):
+            old.unlink(missing_ok=True)

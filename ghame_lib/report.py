@@ -23,8 +23,9 @@ result that goes beyond the thesis.  A row is a dict with
 The report is a list of small section functions (:data:`SECTIONS`); each
 returns its rows.  Expensive parts (the goal evaluations, the tuning, the
 margin analysis, the nonlinear sweeps, the symbolic comparison) go through
-:func:`cached`, a JSON cache keyed on the inputs and a hash of the
-``ghame_lib`` source code, stored under ``.cache/report`` in the repository
+:func:`cached`, the library's disk cache (:mod:`ghame_lib.cache`) with
+``report-`` entries keyed on the inputs, the computation's own code and a
+hash of the ``ghame_lib`` source, stored under ``.cache`` in the repository
 (or ``$GHAME_CACHE_DIR``).  A cached run takes under a second in-process (about 4 s
 for the CLI, imports included); an uncached one runs the tuner (both
 designs, 20 starts each), the worst-case margin searches for four
@@ -39,11 +40,8 @@ from sampling) say so in ``tolerance``.
 
 from __future__ import annotations
 
-import hashlib
 import inspect
-import json
 import math
-import os
 import re
 import time
 from pathlib import Path
@@ -83,6 +81,7 @@ PUBLISHED = ("thesis-nominal", "thesis-grid")
 OURS = ("ours-nominal", "ours-grid")
 MARGIN_SAMPLES = 20
 MARGIN_SEED = 0
+TRACKING_STEP_SIZES = [0.1, 0.15, 0.2, 0.25]   # reachable step sizes of the tracking study [g]
 
 
 # ----------------------------------------------------------------------------
@@ -190,70 +189,43 @@ def explained(quantity: str, thesis, ours, *, reason: str, chapter: str, unit: s
 # ----------------------------------------------------------------------------
 # cache
 # ----------------------------------------------------------------------------
-_EXCLUDED = {"report.py"}
+REPORT_CODE = ("report.py", "commands/report.py")
+"""The report's own modules: left out of the code hash of its cache entries (the source of
+each computation is part of its key instead, so rewording the report recomputes nothing)."""
 
 
 def cache_dir() -> Path:
-    """``$GHAME_CACHE_DIR`` or ``<repository>/.cache``, with ``report/`` inside."""
-    root = os.environ.get("GHAME_CACHE_DIR")
-    base = Path(root) if root else Path(__file__).resolve().parents[1] / ".cache"
-    return base / "report"
+    """Where the report's entries live (the shared :func:`ghame_lib.cache.cache_dir`)."""
+    from ghame_lib.cache import cache_dir as shared
+    return shared()
 
 
 def source_hash() -> str:
-    """SHA-256 of every ``ghame_lib`` source and data file (the report modules excluded)."""
-    pkg = Path(__file__).resolve().parent
-    h = hashlib.sha256()
-    for p in sorted(pkg.rglob("*")):
-        if not p.is_file() or "__pycache__" in p.parts or p.suffix == ".pyc":
-            continue
-        if p.name in _EXCLUDED and p.parent.name in ("ghame_lib", "commands"):
-            continue
-        h.update(str(p.relative_to(pkg)).encode())
-        h.update(p.read_bytes())
-    return h.hexdigest()
+    """SHA-256 of every ``ghame_lib`` source and data file but the report's own modules.
 
-
-_SOURCE_HASH = None
-
-
-def _source_hash_once() -> str:
-    global _SOURCE_HASH
-    if _SOURCE_HASH is None:
-        _SOURCE_HASH = source_hash()
-    return _SOURCE_HASH
+    Unlike the tuning cache, the report's entries also depend on the CLI helpers it
+    calls (``commands/``), so those are part of the hash.
+    """
+    from ghame_lib.cache import source_hash as shared
+    return shared(REPORT_CODE)
 
 
 def cached(name: str, inputs: dict, compute, use_cache: bool = True):
-    """``compute()`` (a JSON-able result), cached on ``name``, ``inputs``, :func:`source_hash`
-    and the source code of ``compute`` itself.
+    """``compute()`` (made JSON-able), cached with :func:`ghame_lib.cache.cached` as entry
+    ``report-<name>``, keyed on ``inputs``, :func:`source_hash` and the source code of
+    ``compute`` itself; a new entry replaces the stale ones of the same name.
 
     Returns ``(result, from_cache)``.
     """
+    from ghame_lib import cache
     from ghame_lib.cli import to_jsonable
 
     try:
         code = inspect.getsource(compute)
     except (OSError, TypeError):
         code = getattr(compute, "__qualname__", "")
-    key = hashlib.sha256(json.dumps({"name": name, "inputs": inputs, "source": _source_hash_once(),
-                                     "compute": code}, sort_keys=True).encode()).hexdigest()[:20]
-    path = cache_dir() / f"{name}-{key}.json"
-    if use_cache and path.is_file():
-        try:
-            return json.loads(path.read_text()), True
-        except json.JSONDecodeError:
-            pass
-    result = to_jsonable(compute())
-    if use_cache:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_suffix(f".tmp{os.getpid()}")
-        tmp.write_text(json.dumps(result))
-        tmp.replace(path)
-        for old in path.parent.glob(f"{name}-*.json"):   # stale entries of the same computation
-            if old != path and re.fullmatch(re.escape(name) + r"-[0-9a-f]{20}\.json", old.name):
-                old.unlink(missing_ok=True)
-    return result, False
+    key = {"inputs": inputs, "compute": code, "code": source_hash()}
+    return cache.cached(f"report-{name}", key, lambda: to_jsonable(compute()), use_cache, prune=True)
 
 
 # ----------------------------------------------------------------------------
@@ -381,6 +353,23 @@ class Context:
                     "q_saturated_deg_s": [min(q_sat), max(q_sat)] if q_sat else None}
         return self.memo(("sweep", controller, scenario), lambda: self.cached(
             f"sweep-{controller}-{scenario}", {"controller": ctrl, "scenario": scenario}, compute))
+
+    def tracking_steps(self, controller: str) -> dict:
+        """The tracking sequence flown with several reachable step sizes (cached).
+
+        Returns ``{"sizes": [...], "missed": [count per size], "worst_g": [largest
+        error 10 s after a reachable step, per size]}``.
+        """
+        ctrl = self.controller(controller)
+
+        def compute():
+            from ghame_lib.sim import sweep, tracking
+            batch = sweep.trim_cases(sweep.sweep_cases(), self.progress)
+            study = tracking.amplitude_study(batch, ctrl, TRACKING_STEP_SIZES)
+            return {"sizes": [s["step_g"] for s in study], "missed": [len(s["missed"]) for s in study],
+                    "worst_g": [max(s["worst_error_g"].values()) for s in study]}
+        return self.memo(("tracking-steps", controller), lambda: self.cached(
+            f"tracking-steps-{controller}", {"controller": ctrl, "sizes": TRACKING_STEP_SIZES}, compute))
 
 
 def tuned_design(design: str, use_cache: bool = True, progress: bool = False) -> dict:
@@ -636,6 +625,12 @@ def section_margins(ctx: Context) -> list:
     return rows
 
 
+def _tracking_step_g() -> float:
+    """Size of the first reachable step of the default tracking scenario [g]."""
+    from ghame_lib.sim.scenarios import tracking
+    return float(tracking().reference[0][1])
+
+
 def section_sweep(ctx: Context) -> list:
     """The 65-case nonlinear sweep (thesis ch. 3 V.B) with the published full-grid controller."""
     rows = []
@@ -649,12 +644,23 @@ def section_sweep(ctx: Context) -> list:
                             section=s, tol=0.0, reason="see chapter 9"))
         rows.append(beyond(f"sweep {scen}: reachable events settled within 10 s",
                            f"{a['segments_within_window']}/{a['segments']}", chapter=ch, section=s,
-                           reason="the thesis shows the responses as figures only; we count them"))
+                           reason="the thesis shows the responses as figures only; we count them"
+                                  + (f" ({_tracking_step_g():g} g steps, band 0.005 g)" if scen == "tracking"
+                                     else " (band 0.01 g)")))
         rows.append(beyond(f"sweep {scen}: wall time incl. trims", r["elapsed_s"],
                            thesis=60.0 * TV.SIMULATION["simulink_time_min"], chapter=ch, section=s,
                            unit="s", reason=f"all 65 cases ({r['duration_s']:g} s each) trimmed and flown as one "
                                             f"numpy batch, {r['throughput']:.0f} simulated s per wall s; the "
                                             "thesis's Simulink sweep script takes about 15 min"))
+    st = ctx.tracking_steps("thesis-grid")
+    passing = [a for a, m in zip(st["sizes"], st["missed"]) if m == 0]
+    failing = [a for a, m in zip(st["sizes"], st["missed"]) if m > 0]
+    largest_ok = max((a for a in passing if all(a < b for b in failing)), default=0.0)
+    rows.append(beyond("sweep tracking: largest reachable step held to 0.005 g within 10 s", largest_ok,
+                       chapter=ch, section=s, unit="g",
+                       reason="steps of " + ", ".join(f"{a:g}" for a in st["sizes"]) + " g tried; missed steps "
+                              + ", ".join(str(m) for m in st["missed"]) + " of 325; a held step bleeds speed "
+                              "at fixed throttle and the integral law lags the drift (chapter 9)"))
     r = ctx.sweep("thesis-grid", "tracking")
     if r["q_saturated_deg_s"] is not None:
         lo, hi = r["q_saturated_deg_s"]

@@ -86,7 +86,7 @@ def test_cache_is_keyed_on_the_inputs(tmp_path, monkeypatch):
     assert (hit_a, hit_b, hit_c) == (False, True, False)
     assert a == b == {"value": 1} and c == {"value": 2}
     # a new entry replaces the stale one of the same computation
-    assert len(list((tmp_path / "report").glob("t-*.json"))) == 1
+    assert len(list(tmp_path.glob("report-t-*.pkl"))) == 1
     d, hit_d = report.cached("t", {"x": 2}, compute)
     assert hit_d and d == {"value": 2}
     e, hit_e = report.cached("t", {"x": 2}, compute, use_cache=False)
@@ -96,9 +96,31 @@ def test_cache_is_keyed_on_the_inputs(tmp_path, monkeypatch):
     assert not hit_f and f == {"value": -1}
 
 
-def test_source_hash_changes_with_the_code():
+def test_source_hash_changes_with_the_code(tmp_path, monkeypatch):
+    from ghame_lib import cache
+
     h = report.source_hash()
-    assert len(h) == 64 and h == report.source_hash()
+    assert len(h) == 16 and h == report.source_hash()
+    # the report's hash covers the CLI helpers it calls, the tuning cache's does not
+    assert h != cache.source_hash()
+    # and a changed file changes it: hash a copy of the package with one byte more
+    import shutil
+
+    pkg = tmp_path / "ghame_lib"
+    shutil.copytree(cache.PACKAGE_ROOT, pkg, ignore=shutil.ignore_patterns("__pycache__"))
+    monkeypatch.setattr(cache, "PACKAGE_ROOT", pkg)
+    cache.source_hash.cache_clear()
+    before = cache.source_hash(report.REPORT_CODE)
+    with open(pkg / "commands" / "simulate.py", "a") as fh:
+        fh.write("\n")
+    cache.source_hash.cache_clear()
+    after = cache.source_hash(report.REPORT_CODE)
+    with open(pkg / "report.py", "a") as fh:        # the report itself is left out
+        fh.write("\n")
+    cache.source_hash.cache_clear()
+    assert before != after == cache.source_hash(report.REPORT_CODE)
+    monkeypatch.undo()
+    cache.source_hash.cache_clear()
 
 
 # --- README block --------------------------------------------------------------------

@@ -1,0 +1,54 @@
+"""The ``goals`` and ``tune`` CLI commands (the contract of ARCHITECTURE.md)."""
+
+import json
+
+import pytest
+
+from ghame_lib.cli import main
+from ghame_lib.fcs import CONTROLLER_KEYS, load_controller
+
+
+def _json(capsys, argv):
+    rc = main(argv + ["--json"])
+    out = capsys.readouterr()
+    return rc, (json.loads(out.out) if rc == 0 else None), out.err
+
+
+def test_goals_command_reproduces_eq29(capsys):
+    # thesis Eq. 29: the published nominal controller has gamma(S_O) = 0.9447 and
+    # gamma(S_OG) = 0.9970 on the nominal model (checked to 0.003 elsewhere; here through the CLI)
+    rc, out, _ = _json(capsys, ["goals", "--design", "nominal", "--controller", "thesis-nominal"])
+    assert rc == 0
+    by = {(g["name"], g["role"]): g for g in out["goals"]}
+    for g in out["goals"]:
+        assert {"name", "role", "models", "gamma_nominal", "gamma_worst"} <= set(g)
+        assert g["gamma_worst"] >= g["gamma_nominal"] - 1e-9      # the worst case includes the nominal
+    assert abs(by[("S_O", "hard")]["gamma_nominal"] - 0.9447) < 0.003
+    assert abs(by[("S_OG", "hard")]["gamma_nominal"] - 0.9970) < 0.003
+    assert out["max_hard"] == pytest.approx(max(g["gamma_worst"] for g in out["goals"] if g["role"] == "hard"))
+    assert out["stable"] is True
+
+
+def test_tune_command_writes_a_controller_that_goals_rereads(tmp_path, capsys):
+    path = tmp_path / "ctrl.json"
+    rc, tuned, _ = _json(capsys, ["tune", "--design", "nominal", "--starts", "2", "--seed", "3",
+                                  "--out", str(path)])
+    assert rc == 0
+    for key in ("controller", "goals", "max_hard", "max_soft", "elapsed_s"):   # ARCHITECTURE.md contract
+        assert key in tuned
+    assert set(tuned["controller"]) == set(CONTROLLER_KEYS) and len(tuned["starts"]) == 2
+    assert load_controller(str(path)) == pytest.approx(tuned["controller"])
+    # the goals command, evaluating the written file independently, finds the same gammas
+    rc, again, _ = _json(capsys, ["goals", "--design", "nominal", "--controller", str(path), "--seed", "3"])
+    assert rc == 0
+    assert again["max_hard"] == pytest.approx(tuned["max_hard"], rel=1e-3)
+    worst = {(g["name"], g["role"]): g["gamma_worst"] for g in again["goals"]}
+    for g in tuned["goals"]:
+        assert worst[(g["name"], g["role"])] == pytest.approx(g["gamma_worst"], rel=1e-3)
+
+
+def test_commands_reject_bad_input(capsys):
+    rc, _, err = _json(capsys, ["goals", "--controller", "no-such-controller"])
+    assert rc == 2 and "no-such-controller" in err
+    rc, _, err = _json(capsys, ["tune", "--starts", "0"])
+    assert rc == 2 and "at least 1" in err
