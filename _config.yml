@@ -19,6 +19,7 @@ sphinx:
     - sphinxcontrib.bibtex
   config:
     numfig: true
+    nb_render_markdown_format: myst   # tables displayed with IPython Markdown render as tables
     suppress_warnings: ["mystnb.unknown_mime_type"]
     html_show_copyright: false
 

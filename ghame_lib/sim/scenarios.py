@@ -20,10 +20,10 @@ the values here are ours and chosen to show the same things:
   quasi-steady error grows with the step (:mod:`ghame_lib.sim.tracking`),
   and with 0.2 g steps it exceeds 0.005 g in a few heavy, slow cases (the
   simulation chapter shows this study).
-* ``disturbance``: two input disturbances (+1 deg on both elevons, then
+* ``disturbance``: two input disturbances (+5 deg on both elevons, then
   removed), three output disturbances (+0.1 g, -0.1 g, removed), then a joint
   input/output disturbance whose two effects on ``n_z`` add up
-  (a +1 deg elevon disturbance lowers ``n_z``, so ``d_o = -0.1 g``); 70 s.
+  (a +5 deg elevon disturbance lowers ``n_z``, so ``d_o = -0.1 g``); 70 s.
 
 Events sit on the 0.01 s controller grid so that steps are exact in a
 fixed-step simulation.
