@@ -1,4 +1,5 @@
-"""Check a built book: every chapter page exists, shows a figure, and has no execution error.
+"""Check a built book: every chapter page exists, shows a figure, captions every figure, and has
+no execution error.
 
 Usage: ``python tools/check_book.py [_build/html]``; exits non-zero with a list of problems.
 Chapters are read from ``_toc.yml``.
@@ -26,6 +27,13 @@ def chapter_files(toc_path: Path) -> list[str]:
     return files
 
 
+def uncaptioned_images(html: str) -> int:
+    """Number of images that are not inside a ``<figure>`` with a ``<figcaption>``."""
+    captioned = sum(len(re.findall(r"<img ", fig)) for fig in re.findall(r"<figure.*?</figure>", html, re.S)
+                    if "<figcaption" in fig)
+    return len(re.findall(r"<img ", html)) - captioned
+
+
 def check(html_root: Path, toc_path: Path) -> list[str]:
     problems = []
     if not (html_root / "index.html").exists():
@@ -38,6 +46,9 @@ def check(html_root: Path, toc_path: Path) -> list[str]:
         text = page.read_text(errors="replace")
         if not re.search(r"<img [^>]*src=", text):
             problems.append(f"{page} contains no image")
+        uncaptioned = uncaptioned_images(text)
+        if uncaptioned:
+            problems.append(f"{page}: {uncaptioned} image(s) without a figure caption")
         for marker in ERROR_MARKERS:
             if marker in text:
                 problems.append(f"{page} contains {marker!r}")
