@@ -50,6 +50,8 @@ from functools import lru_cache
 import numpy as np
 import sympy as sp
 
+from ghame_lib.aero import MULTIPLIER_NAMES
+
 STATES = ("p", "q", "r", "phi", "theta", "psi", "V", "alpha", "beta", "z")
 """States of the full airframe model (rad, rad/s, m/s, m; ``z`` down)."""
 INPUTS = ("thrust", "delta_vl", "delta_vr", "delta_r")
@@ -57,14 +59,9 @@ INPUTS = ("thrust", "delta_vl", "delta_vr", "delta_r")
 OUTPUTS = ("p", "q", "r", "n_x", "n_y", "n_z")
 """Outputs of the full airframe model (rad/s and load factors in g)."""
 
-AERO_TABLES = (
-    "cl1", "clde", "cd1",
-    "cyb", "cyda", "cydr",
-    "cm1", "cmde", "cmq",
-    "cllb", "cllda", "clldr", "cllp", "cllr",
-    "clnb", "clnda", "clndr", "clnp", "clnr",
-)
-"""Tables of the aerodynamic build-up; each carries a multiplier ``k_<name>``."""
+AERO_TABLES = MULTIPLIER_NAMES
+"""Tables of the aerodynamic build-up; each carries a multiplier ``k_<name>`` (the deck's table
+names, shared with :mod:`ghame_lib.aero`; the expressions built on them here are independent)."""
 
 CONSTANTS = ("m", "I11", "I22", "I33", "I13", "S", "b", "c", "g0", "x_imu")
 """Names of the vehicle constants that enter the equations as symbols."""

@@ -52,7 +52,7 @@ def run(args) -> dict:
         raise ValueError(f"dt = {dt} s must be in (0, {sweep.SAMPLE_TIME}] s and divide the sample time")
     cases = sweep.sweep_cases() if args.cases == "sweep" else [sweep.nominal_case()]
     scenario = sweep.get_scenario(args.scenario)
-    step_g = getattr(args, "step_g", None)
+    step_g = args.step_g
     if step_g is not None:
         if args.scenario != "tracking":
             raise ValueError("--step-g applies to the tracking scenario only")

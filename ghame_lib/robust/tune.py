@@ -329,6 +329,10 @@ class Evaluator:
                 n = self.S_rows[mi].size
                 values[(gi, mi)] = vmax[off:off + n]
                 off += n
+        return self._finish(x, stable, absc, values, pieces)
+
+    def _finish(self, x, stable, absc, values, pieces):
+        """The :class:`_Eval` of set values: largest hard and soft gamma (inf when unstable)."""
         hard = max((float(np.max(values[e])) for e in values if self.goals[e[0]].role == "hard"),
                    default=-np.inf)
         soft = max((float(np.max(values[e])) for e in values if self.goals[e[0]].role == "soft"),
@@ -339,16 +343,8 @@ class Evaluator:
                      pieces=pieces)
 
     def _step_grad_rows(self, x, gi, row, v0):
-        L = self.loops[0]
-        Pm = tuple(m[row:row + 1] for m in self.S_P)
-        n = x.size
-        hs = self.fd_step * np.maximum(1.0, np.abs(x))
-        cl = L.closed_loop_matrices(Pm, self.block_mats_batch(x[None, :] + np.diag(hs)))
-        cl = tuple(m[:, 0] for m in cl)
-        vals = self._step_values(x, gi, 0, cl)
-        with np.errstate(invalid="ignore"):
-            g = (vals - v0) / hs
-        return np.where(np.isfinite(g), g, 0.0)
+        """:meth:`_step_grad_at` for one row of the stacked samples."""
+        return self._step_grad_at(x, gi, 0, tuple(m[row:row + 1] for m in self.S_P), v0)
 
     def block_mats_batch(self, X):
         """Block matrices for a batch of parameter vectors ``X`` (rows), shape ``(n, 1, ...)``."""
@@ -486,21 +482,16 @@ class Evaluator:
                         for s in np.flatnonzero(v >= band * level):
                             gx = self._step_grad(x, gi, mi, s, v[s])
                             pieces.append((g.role, float(v[s]), gx))
-        hard = max((float(np.max(values[e])) for e in values if self.goals[e[0]].role == "hard"),
-                   default=-np.inf)
-        soft = max((float(np.max(values[e])) for e in values if self.goals[e[0]].role == "soft"),
-                   default=-np.inf)
-        if not stable:
-            hard = soft = np.inf if np.isfinite(hard) or np.isfinite(soft) else -np.inf
-        return _Eval(x=x, stable=stable, abscissa=absc, values=values, hard=hard, soft=soft,
-                     pieces=pieces)
+        return self._finish(x, stable, absc, values, pieces)
 
     def _step_grad(self, x, gi, mi, s, v0):
-        """Forward-difference gradient of one sample's step-tracking gamma (batched over x_j)."""
-        d = self.data[mi]
+        """:meth:`_step_grad_at` for sample ``s`` of model ``mi``."""
+        return self._step_grad_at(x, gi, mi, tuple(m[s:s + 1] for m in self.data[mi].P), v0)
+
+    def _step_grad_at(self, x, gi, mi, Pm, v0):
+        """Forward-difference gradient of one sample's step-tracking gamma (batched over x_j);
+        ``Pm`` is that sample's plant matrices on loop ``mi``, ``v0`` its value at ``x``."""
         L = self.loops[mi]
-        Pm = tuple(m[s:s + 1] for m in d.P)
-        n = x.size
         hs = self.fd_step * np.maximum(1.0, np.abs(x))
         cl = L.closed_loop_matrices(Pm, self.block_mats_batch(x[None, :] + np.diag(hs)))
         cl = tuple(m[:, 0] for m in cl)
