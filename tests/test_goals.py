@@ -62,6 +62,29 @@ def test_step_error_norm_against_simulation():
     assert step_error_norm2(s.A, s.B, s.C, s.D, 7.0) == pytest.approx(ref, rel=1e-6)  # trapezoid, dt = 2.5e-4
 
 
+def test_step_error_norm_modal_matches_lyapunov_expm_batch():
+    """The closed-form modal integral (batched) against the Lyapunov/expm reference, on random stable
+    systems with fast and slow poles (a horizon of 10 s: ``|l h|`` from 0.05 to 1e3, across the switch
+    between the two forms of ``(exp(m h) - 1) / m`` at ``|m h| = 0.1``)."""
+    from ghame_lib.robust.goals import _step_error_norm2_expm
+
+    rng = np.random.default_rng(5)
+    mats = []
+    for _ in range(40):
+        n = int(rng.integers(1, 7))
+        Q = rng.standard_normal((n, n)) + 2.0 * np.eye(n)
+        lam = -np.exp(rng.uniform(np.log(5e-3), np.log(100.0), n))
+        A = Q @ np.diag(lam) @ np.linalg.inv(Q)
+        mats.append((A, rng.standard_normal((n, 1)), rng.standard_normal((1, n)), rng.standard_normal((1, 1))))
+    for A, B, C, D in mats:
+        ref = _step_error_norm2_expm(A, B, C, D, 10.0)
+        assert step_error_norm2(A, B, C, D, 10.0) == pytest.approx(ref, rel=1e-7, abs=1e-9)
+    # a stack of same-size systems in one call
+    same = [m for m in mats if m[0].shape[0] == mats[0][0].shape[0]]
+    batch = step_error_norm2(*(np.stack([m[k] for m in same]) for k in range(4)), 10.0)
+    assert np.allclose(batch, [_step_error_norm2_expm(*m, 10.0) for m in same], rtol=1e-7, atol=1e-9)
+
+
 def test_step_tracking_gap():
     ref = reference_model(1.0597, 0.8279, 3.547)
     g = StepTracking("T_ref", "r", "y", ref, relgap=0.15, horizon_s=20.0)

@@ -9,8 +9,13 @@ and each goal is evaluated on them:
   is put in modal form, its response is evaluated on a frequency grid
   *adapted to that closed loop* (a log grid spanning its pole magnitudes plus
   points at and around every pole's frequency, scaled by the pole's damping,
-  and the frequencies of the bound's poles and zeros), and every local
-  maximum is refined by golden-section search.  The high-frequency limit
+  and the frequencies of the bound's poles and zeros; repeated frequencies
+  removed), and every interior local maximum is refined by safeguarded
+  parabolic interpolation (Brent's choice of points; a maximum at ``w = 0`` is
+  stationary and kept as it is).  All SISO gain goals of a set of models are
+  stacked into one channel (one row per goal and sample, each with its own
+  bound), so that an evaluation costs a few batched array operations however
+  many goals there are.  The high-frequency limit
   ``sigma_max(D)`` is a candidate peak of its own.  A grid fixed in advance can
   miss a resonance by orders of magnitude; a grid that follows the closed
   loop's poles cannot miss a resonant peak, and the tuner checks the result
@@ -24,11 +29,11 @@ and each goal is evaluated on them:
 Gradients (``grad=True``) are analytic for the gain peaks: at a peak ``w*``
 with singular vectors ``u, v``, ``d sigma = Re u^H dT(jw*) v`` (envelope
 theorem) with ``dT = dC X + Y dA X + Y dB + dD``, ``X = (jw* - A)^-1 B v``,
-``Y = C (jw* - A)^-1``, and the closed-loop derivatives ``dA, dB, dC, dD`` are
+``Y = C (jw* - A)^-1`` (the resolvent from the modal form), and the closed-loop derivatives ``dA, dB, dC, dD`` are
 exact (complex-step differentiation of the interconnection, which is analytic
 in the block matrices).  Eigenvalue gradients (for the decay constraint)
 follow from the left and right eigenvectors; step-tracking gradients from
-forward differences along the same exact closed-loop directions.  The same
+central differences along the same exact closed-loop directions.  The same
 machinery differentiates with respect to the uncertainty ``delta`` (for the
 worst-case search).
 """
@@ -174,23 +179,79 @@ def _grid(lam, extra, per_decade: int = 8, margin: float = 30.0):
     parts = [np.zeros((ns, 1)), np.broadcast_to(base, (ns, base.size)), around, mag]
     if ex.size:
         parts.append(np.broadcast_to(ex, (ns, ex.size)))
-    return np.sort(np.concatenate(parts, axis=1), axis=1)
+    w = np.sort(np.concatenate(parts, axis=1), axis=1)
+    # repeated frequencies would make a peak's bracket degenerate: move them above the top
+    dup = np.zeros(w.shape, bool)
+    dup[:, 1:] = w[:, 1:] <= w[:, :-1] * (1 + 1e-12)
+    if np.any(dup):
+        w = np.where(dup, hi * (2.0 + np.arange(w.shape[1]) / w.shape[1]), w)
+        w = np.sort(w, axis=1)
+    return w
+
+
+class _Bounds:
+    """``|bound(jw)|`` of the gain goal of each row of a channel (rows of several goals may share one).
+
+    ``num``/``den`` (rows, d + 1) are the bounds' polynomial coefficients, padded
+    with leading zeros to a common degree; ``inf`` (rows,) the high-frequency
+    limits.  Frequencies passed to :meth:`mag` have the rows as first axis.
+    """
+
+    def __init__(self, num, den, inf):
+        self.num, self.den, self.inf = num, den, inf
+
+    @classmethod
+    def of(cls, goals, counts):
+        """The bounds of ``counts[i]`` rows of each goal ``goals[i]``."""
+        d = max(len(g._num) for g in goals)
+        pad = lambda c: np.r_[np.zeros(d - len(c)), c]
+        num = np.concatenate([np.tile(pad(g._num), (n, 1)) for g, n in zip(goals, counts)])
+        den = np.concatenate([np.tile(pad(g._den), (n, 1)) for g, n in zip(goals, counts)])
+        inf = np.concatenate([np.full(n, g.bound_inf()) for g, n in zip(goals, counts)])
+        return cls(num, den, inf)
+
+    def take(self, rows):
+        return _Bounds(self.num[rows], self.den[rows], self.inf[rows])
+
+    def mag(self, w):
+        """``|bound(j w)|`` for ``w`` of shape (rows,) or (rows, m) [rad/s]."""
+        w = np.asarray(w, float)
+        jw = 1j * w
+        sh = (-1,) + (1,) * (w.ndim - 1)
+        if self.num.shape[1] == 1:
+            return np.broadcast_to(np.abs(self.num[:, 0] / self.den[:, 0]).reshape(sh), w.shape)
+        pn, pd = self.num[:, 0].reshape(sh) + 0j, self.den[:, 0].reshape(sh) + 0j
+        for cn, cd in zip(self.num[:, 1:].T, self.den[:, 1:].T):
+            pn = pn * jw + cn.reshape(sh)
+            pd = pd * jw + cd.reshape(sh)
+        return np.abs(pn / pd)
 
 
 class _Channel:
-    """One goal's channel on a stack of closed loops (rows), ready for frequency evaluation."""
+    """Goal channels on a stack of closed loops (rows), ready for frequency evaluation.
+
+    ``iw``/``iz`` are the channel's input and output indices, the same for
+    every row (lists), or one per row (integer arrays of the rows' length, for
+    SISO channels of several goals stacked together).
+    """
 
     def __init__(self, A, B, C, D, modal, iw, iz):
         self.A = A
-        self.B, self.C, self.D = B[..., :, iw], C[..., iz, :], D[..., iz, :][..., iw]
+        if isinstance(iw, np.ndarray):
+            r = np.arange(A.shape[0])
+            self.B, self.C, self.D = B[r, :, iw][:, :, None], C[r, iz, :][:, None, :], D[r, iz, iw][:, None, None]
+        else:
+            self.B, self.C, self.D = B[..., :, iw], C[..., iz, :], D[..., iz, :][..., iw]
         lam, V, Vi, ok = modal
-        self.lam, self.ok = lam, ok
+        self.lam, self.ok, self.V, self.Vi = lam, ok, V, Vi
         self.Ct = self.C @ V                               # (ns, nz, n)
         self.Bt = Vi @ self.B                              # (ns, n, nw)
         self.siso = self.B.shape[-1] == 1 and self.C.shape[-2] == 1
 
-    def point_function(self, rows, goal):
-        """``w -> sigma_max(T(jw))/|bound(jw)|`` for one frequency per row of ``rows`` (vectorised)."""
+    def point_function(self, rows, bounds):
+        """``(w, sel) -> sigma_max(T(jw))/|bound(jw)|`` for one frequency per row of ``rows[sel]``
+        (vectorised; ``sel`` indexes ``rows``; ``bounds`` a :class:`_Bounds` of the channel's rows)."""
+        bounds = bounds.take(rows)
         lam, D = self.lam[rows], self.D[rows]
         bad = ~self.ok[rows]
         if self.siso:
@@ -198,19 +259,19 @@ class _Channel:
         else:
             Ct, Bt = self.Ct[rows], self.Bt[rows]
 
-        def f(w):
+        def f(w, sel):
             with np.errstate(all="ignore"):
-                r = 1.0 / (1j * w[:, None] - lam)
+                r = 1.0 / (1j * w[:, None] - lam[sel])
                 if self.siso:
-                    T = (np.sum(c * r, axis=1) + D[:, 0, 0])[:, None, None]
+                    T = (np.sum(c[sel] * r, axis=1) + D[sel, 0, 0])[:, None, None]
                 else:
-                    T = (Ct * r[:, None, :]) @ Bt + D
-            if np.any(bad):
+                    T = (Ct[sel] * r[:, None, :]) @ Bt[sel] + D[sel]
+            if np.any(bad[sel]):
                 T = np.array(T)
-                for i in np.flatnonzero(bad):
-                    s = rows[i]
+                for i in np.flatnonzero(bad[sel]):
+                    s = rows[sel[i]]
                     T[i] = _solve_response(self.A[s], self.B[s], self.C[s], self.D[s], w[i:i + 1])[0]
-            return _sig(T) / goal.bound_mag(w)
+            return _sig(T) / bounds.take(sel).mag(w)
         return f
 
     def response(self, w, rows=None):
@@ -289,7 +350,7 @@ def _svd_vectors(T):
         return np.array(us), np.array(vs)
 
 
-def gain_peaks(ch: _Channel, goal: Gain, extra_w=None, k: int = 3, keep: float = 0.3,
+def gain_peaks(ch: _Channel, bounds: _Bounds, extra_w=None, k: int = 3, keep: float = 0.3,
                iters: int = 12, spread: int = 3, band: float = 0.6):
     """Largest local peaks of ``sigma_max(T(jw))/|bound(jw)|`` per row.
 
@@ -305,7 +366,7 @@ def gain_peaks(ch: _Channel, goal: Gain, extra_w=None, k: int = 3, keep: float =
     """
     ns = ch.lam.shape[0]
     w = _grid(ch.lam, extra_w)                                          # (ns, nf)
-    f = _sig(ch.response(w)) / goal.bound_mag(w)
+    f = _sig(ch.response(w)) / bounds.mag(w)
     nf = w.shape[1]
     left = np.concatenate([np.full((ns, 1), -np.inf), f[:, :-1]], 1)
     right = np.concatenate([f[:, 1:], np.full((ns, 1), -np.inf)], 1)
@@ -325,8 +386,16 @@ def gain_peaks(ch: _Channel, goal: Gain, extra_w=None, k: int = 3, keep: float =
         kk = np.argmax(~np.isfinite(f), axis=1)
         vals[infrow, 0] = np.inf
         freqs[infrow, 0] = w[infrow, kk[infrow]]
+    inner = (idx > 0) & (idx < nf - 1)
+    rows, cols, idx = rows[inner], cols[inner], idx[inner]
+    if np.any(~inner):                                   # a grid end: w = 0 is stationary
+        r0, c0 = np.nonzero(np.isfinite(cand_f))
+        keep0 = ~inner & ~infrow[r0]
+        i0 = order[r0[keep0], c0[keep0]]
+        vals[r0[keep0], c0[keep0]] = f[r0[keep0], i0]
+        freqs[r0[keep0], c0[keep0]] = w[r0[keep0], i0]
     if rows.size:
-        fpt = ch.point_function(rows, goal)
+        fpt = ch.point_function(rows, bounds)
         a = w[rows, np.maximum(idx - 1, 0)]
         b = w[rows, np.minimum(idx + 1, nf - 1)]
         m, fm = w[rows, idx], f[rows, idx]
@@ -336,7 +405,7 @@ def gain_peaks(ch: _Channel, goal: Gain, extra_w=None, k: int = 3, keep: float =
         vals[rows[ok_rows], cols[ok_rows]] = fm[ok_rows]
         freqs[rows[ok_rows], cols[ok_rows]] = m[ok_rows]
     # the high-frequency limit
-    hf = _sig(ch.D) / goal.bound_inf()
+    hf = _sig(ch.D) / bounds.inf
     vals[:, k] = hf
     freqs[:, k] = np.inf
     o = np.argsort(-vals, axis=1)[:, :k]
@@ -374,14 +443,14 @@ def _distinct(W):
     return out
 
 
-def fixed_values(ch: _Channel, goal: Gain, W):
+def fixed_values(ch: _Channel, bounds: _Bounds, W):
     """``sigma_max(T(jw))/|bound(jw)|`` at fixed frequencies ``W`` (rows, m); ``inf`` = high-frequency limit."""
     hf = ~np.isfinite(W)
     Wf = np.where(hf, 0.0, W)
     T = ch.response(Wf)
     if np.any(hf):
         T = np.where(hf[..., None, None], ch.D[:, None], T)
-    b = np.where(hf, goal.bound_inf(), goal.bound_mag(Wf))
+    b = np.where(hf, bounds.inf[:, None], bounds.mag(Wf))
     return _sig(T) / b
 
 
@@ -419,35 +488,51 @@ def _near_active(w, f, peak_w, fmax, spread, band, per_decade=6):
     return vals, freqs
 
 
-def _parabolic_max(fun, a, fa, m, fm, b, fb, iters):
-    """Successive parabolic interpolation for maxima bracketed by ``a < m < b`` (batched).
+def _parabolic_max(fun, a, fa, m, fm, b, fb, iters, rtol=1e-12):
+    """Safeguarded successive parabolic interpolation for maxima bracketed by ``a < m < b`` (batched).
 
-    Falls back to a golden-section step where the parabola's vertex leaves the
-    bracket; returns the best point and value of each bracket.
+    ``fun(w, sel)`` evaluates the rows ``sel`` at ``w``.  Each step fits a
+    parabola through the best point and the two most recent others (as in
+    Brent's method, superlinear), and takes a golden-section step instead
+    where the vertex leaves the bracket.  A row is done when its bracket is
+    below ``1e-9`` relative or a parabolic step changes its value by less than
+    ``rtol`` relative; only the rows not done are evaluated again.  Returns the
+    best point and value of each bracket.
     """
+    a, fa, m, fm, b, fb = (np.array(v, float) for v in (a, fa, m, fm, b, fb))
+    u, fu, v, fv = a.copy(), fa.copy(), b.copy(), fb.copy()
+    act = np.arange(m.size)
     for _ in range(iters):
-        with np.errstate(all="ignore"):
-            num = (m - a) ** 2 * (fm - fb) - (m - b) ** 2 * (fm - fa)
-            den = (m - a) * (fm - fb) - (m - b) * (fm - fa)
-            p = m - 0.5 * num / den
-        golden = b - m > m - a
-        pg = np.where(golden, m + (1 - _GOLDEN) * (b - m), m - (1 - _GOLDEN) * (m - a))
-        tiny = 1e-12 * np.maximum(np.abs(m), 1e-12)
-        bad = ~np.isfinite(p) | (p <= a + tiny) | (p >= b - tiny) | (np.abs(p - m) < tiny)
-        p = np.where(bad, pg, p)
-        fp = fun(p)
-        step = np.abs(p - m)
-        up = fp > fm
-        left = p < m
-        # new bracket: the maximum stays inside
-        na = np.where(up, np.where(left, a, m), np.where(left, p, a))
-        nb = np.where(up, np.where(left, m, b), np.where(left, b, p))
-        nfa = np.where(up, np.where(left, fa, fm), np.where(left, fp, fa))
-        nfb = np.where(up, np.where(left, fm, fb), np.where(left, fb, fp))
-        m, fm = np.where(up, p, m), np.where(up, fp, fm)
-        a, b, fa, fb = na, nb, nfa, nfb
-        if np.all((b - a <= 1e-9 * np.maximum(m, 1e-9)) | (step <= 1e-7 * np.maximum(m, 1e-9))):
+        if act.size == 0:
             break
+        A, B, M, FM = a[act], b[act], m[act], fm[act]
+        U, FU, V, FV = u[act], fu[act], v[act], fv[act]
+        with np.errstate(all="ignore"):
+            num = (M - U) ** 2 * (FM - FV) - (M - V) ** 2 * (FM - FU)
+            den = (M - U) * (FM - FV) - (M - V) * (FM - FU)
+            p = M - 0.5 * num / den
+        golden = B - M > M - A
+        pg = np.where(golden, M + (1 - _GOLDEN) * (B - M), M - (1 - _GOLDEN) * (M - A))
+        tiny = 1e-12 * np.maximum(np.abs(M), 1e-12)
+        bad = ~np.isfinite(p) | (p <= A + tiny) | (p >= B - tiny) | (np.abs(p - M) < tiny)
+        p = np.where(bad, pg, p)
+        fp = fun(p, act)
+        up = fp > FM
+        left = p < M
+        # the bracket keeps the maximum inside
+        na = np.where(up, np.where(left, A, M), np.where(left, p, A))
+        nb = np.where(up, np.where(left, M, B), np.where(left, B, p))
+        fa[act] = np.where(up, np.where(left, fa[act], FM), np.where(left, fp, fa[act]))
+        fb[act] = np.where(up, np.where(left, FM, fb[act]), np.where(left, fb[act], fp))
+        a[act], b[act] = na, nb
+        # the parabola's points: the best and the two most recent others
+        v[act], fv[act] = U, FU
+        u[act], fu[act] = np.where(up, M, p), np.where(up, FM, fp)
+        with np.errstate(invalid="ignore"):
+            flat = ~bad & (np.abs(fp - FM) <= rtol * np.abs(FM))
+        m[act], fm[act] = np.where(up, p, M), np.where(up, fp, FM)
+        done = flat | (nb - na <= 1e-9 * np.maximum(m[act], 1e-9))
+        act = act[~done]
     return m, fm
 
 
@@ -633,43 +718,66 @@ class Evaluator:
         out = {"abscissa": np.max(lam.real, axis=-1) if lam.shape[-1] else np.full(A.shape[0], -np.inf),
                "values": {}, "pieces": {}, "freqs": {}}
         extra_w = self.extra_w if extra_w is None else extra_w
-        pending = []
+        gains = [gi for gi, rows in row_goals.items() if rows.size and isinstance(self.goals[gi], Gain)]
+        siso = [gi for gi in gains if len(self.channels[gi][0]) == 1 and len(self.channels[gi][1]) == 1]
+        groups = ([siso] if siso else []) + [[gi] for gi in gains if gi not in siso]
+        for grp in groups:
+            self._gain_group(grp, row_goals, cl, modal, dcl, k, extra_w, omegas, spread, out)
         for gi, rows in row_goals.items():
-            if rows.size == 0:
-                continue
             g = self.goals[gi]
+            if rows.size == 0 or isinstance(g, Gain):
+                continue
             iw, iz = self.channels[gi]
             sub = tuple(m[rows] for m in cl)
-            if isinstance(g, Gain):
-                ch = _Channel(*sub, tuple(m[rows] for m in modal), iw, iz)
-                if omegas is not None and gi in omegas:
-                    # the fixed frequencies, and the peaks wherever they are now
-                    pv, pf = gain_peaks(ch, g, extra_w.get(gi), k=k, spread=0)
-                    freqs = np.concatenate([omegas[gi], pf], 1)
-                    vals = np.concatenate([fixed_values(ch, g, omegas[gi]), pv], 1)
-                else:
-                    vals, freqs = gain_peaks(ch, g, extra_w.get(gi), k=k, spread=spread)
-                out["values"][gi] = np.max(vals, axis=1)
-                out["freqs"][gi] = freqs
-                pending.append((gi, rows, vals, (ch, freqs)))
-            else:
-                v = _step_values(g, sub, iw, iz)
-                out["values"][gi] = v
-                pending.append((gi, rows, v[:, None], sub))
-        if dcl is not None:
-            for gi, rows, vals, data in pending:
-                g = self.goals[gi]
-                iw, iz = self.channels[gi]
+            v = _step_values(g, sub, iw, iz)
+            out["values"][gi] = v
+            if dcl is not None:
                 d_rows = tuple(m[:, rows] for m in dcl)
-                if isinstance(g, Gain):
-                    ch, freqs = data
-                    grads = _peak_gradients(ch, g, vals, freqs, d_rows, iw, iz)
-                else:
-                    grads = _step_gradients(g, data, d_rows, vals[:, 0], iw, iz, dsteps)[:, None, :]
-                out["pieces"][gi] = (vals, grads)
+                grads = _step_gradients(g, sub, d_rows, v, iw, iz, dsteps)[:, None, :]
+                out["pieces"][gi] = (v[:, None], grads)
         if dcl is not None:
             out["eig"] = (lam.real, _eig_gradients(modal, dcl[0]))
         return out
+
+    def _gain_group(self, grp, row_goals, cl, modal, dcl, k, extra_w, omegas, spread, out):
+        """Gain goals ``grp`` evaluated as one channel stack (several SISO goals, or one goal):
+        fills ``out`` per goal as :meth:`evaluate_rows` describes."""
+        src = np.concatenate([row_goals[gi] for gi in grp])
+        counts = [row_goals[gi].size for gi in grp]
+        cuts = np.cumsum([0] + counts)
+        if len(grp) > 1:
+            iw = np.concatenate([np.full(c, self.channels[gi][0][0]) for gi, c in zip(grp, counts)])
+            iz = np.concatenate([np.full(c, self.channels[gi][1][0]) for gi, c in zip(grp, counts)])
+        else:
+            iw, iz = self.channels[grp[0]]
+        ch = _Channel(*(m[src] for m in cl), tuple(m[src] for m in modal), iw, iz)
+        bounds = _Bounds.of([self.goals[gi] for gi in grp], counts)
+        ex = [extra_w.get(gi) for gi in grp]
+        ex = [e for e in ex if e is not None and len(e)]
+        ex = np.unique(np.concatenate(ex)) if ex else None
+        widths = None
+        if omegas is not None and all(gi in omegas for gi in grp):
+            widths = [omegas[gi].shape[1] for gi in grp]
+            mw = max(widths)
+            W = np.concatenate([np.concatenate([omegas[gi], np.repeat(omegas[gi][:, :1], mw - omegas[gi].shape[1], 1)], 1)
+                                for gi in grp])
+            # the fixed frequencies, and the peaks wherever they are now
+            pv, pf = gain_peaks(ch, bounds, ex, k=k, spread=0)
+            freqs = np.concatenate([W, pf], 1)
+            vals = np.concatenate([fixed_values(ch, bounds, W), pv], 1)
+        else:
+            vals, freqs = gain_peaks(ch, bounds, ex, k=k, spread=spread)
+        if dcl is not None:
+            grads = _peak_gradients(ch, bounds, vals, freqs, dcl, src, iw, iz)
+        for j, gi in enumerate(grp):
+            sl = slice(cuts[j], cuts[j + 1])
+            v, f = vals[sl], freqs[sl]
+            cols = np.r_[np.arange(widths[j]), np.arange(max(widths), v.shape[1])] if widths else slice(None)
+            v, f = v[:, cols], f[:, cols]
+            out["values"][gi] = np.max(v, axis=1)
+            out["freqs"][gi] = f
+            if dcl is not None:
+                out["pieces"][gi] = (v, grads[sl][:, cols])
 
     def _row_goals(self, st):
         out = {}
@@ -708,7 +816,7 @@ class Evaluator:
                 if W.shape[1] > cap:
                     sub = tuple(m[rows] for m in cl)
                     ch = _Channel(*sub, _modal(sub[0]), *self.channels[gi])
-                    v = fixed_values(ch, self.goals[gi], W)
+                    v = fixed_values(ch, _Bounds.of([self.goals[gi]], [rows.size]), W)
                     o = np.sort(np.argsort(-v, axis=1, kind="stable")[:, :cap], axis=1)
                     W = np.take_along_axis(W, o, 1)
                 out[(si, gi)] = W
@@ -797,41 +905,81 @@ class Eval:
 # gradients
 # ----------------------------------------------------------------------------------------------
 
-def _peak_gradients(ch, goal, vals, freqs, dcl, iw, iz):
-    """Gradients of peak values ``(rows, k)`` along the closed-loop directions ``dcl`` -> (rows, k, nd)."""
+def _peak_gradients(ch, bounds, vals, freqs, dcl, src, iw, iz):
+    """Gradients of peak values ``(rows, k)`` along the closed-loop directions ``dcl`` -> (rows, k, nd).
+
+    ``dcl`` are the derivatives of the whole stack, ``src`` the stack row of
+    each channel row, ``iw``/``iz`` the channel's indices (see :class:`_Channel`).
+    With ``X = (jw - A)^-1 B``, ``Y = C (jw - A)^-1`` and the top singular
+    vectors ``u, v`` of ``T(jw)``, ``d sigma = Re u^H (dC X + Y dA X + Y dB + dD) v``
+    (the resolvent from the modal form; direct solves for rows whose
+    eigenvector basis is ill-conditioned).
+    """
     ns, k = vals.shape
     dA, dB, dC, dD = dcl
     nd = dA.shape[0]
     out = np.zeros((ns, k, nd))
-    if nd == 0:
+    live = np.isfinite(vals)
+    if nd == 0 or not live.any():
         return out
-    dBg, dCg, dDg = dB[..., :, iw], dC[..., iz, :], dD[..., iz, :][..., iw]
-    rr, kk = np.nonzero(np.isfinite(vals))
-    if rr.size == 0:
-        return out
-    w = freqs[rr, kk]
-    fin = np.isfinite(w)
-    A, B, C, D = ch.A[rr], ch.B[rr], ch.C[rr], ch.D[rr]
-    n = A.shape[-1]
-    ww = np.where(fin, w, 0.0)
-    M = 1j * ww[:, None, None] * np.eye(n) - A
+    rows = np.flatnonzero(live.any(axis=1))
+    W = np.where(live[rows], freqs[rows], np.nan)
+    fin = np.isfinite(W)
+    ww = np.where(fin, W, 0.0)                                                   # (R, k)
+    lam, Ct, Bt, D = ch.lam[rows], ch.Ct[rows], ch.Bt[rows], ch.D[rows]
+    V, Vi = ch.V[rows], ch.Vi[rows]
     with np.errstate(all="ignore"):
-        X = _solve(M, B.astype(complex))
-        T = np.where(fin[:, None, None], C @ X + D, D)
-        T = np.where(np.isfinite(T), T, 0.0)
-        u, v = _svd_vectors(T)
-        xh = np.where(fin[:, None], np.einsum("pnw,pw->pn", X, v), 0.0)              # R B v
-        cu = np.einsum("pz,pzn->pn", np.conj(u), C)                                  # u^H C
-        yh = _solve(np.conj(np.transpose(M, (0, 2, 1))), np.conj(cu)[..., None])[..., 0]
-        yh = np.where(fin[:, None], np.conj(yh), 0.0)                                # u^H C R
-        g = (np.einsum("pz,dpzn,pn->dp", np.conj(u), dCg[:, rr], xh)
-             + np.einsum("pn,dpnm,pm->dp", yh, dA[:, rr], xh)
-             + np.einsum("pn,dpnw,pw->dp", yh, dBg[:, rr], v)
-             + np.einsum("pz,dpzw,pw->dp", np.conj(u), dDg[:, rr], v))
-    bm = np.where(fin, goal.bound_mag(ww), goal.bound_inf())
-    grad = np.real(g) / bm
-    grad = np.where(np.isfinite(grad), grad, 0.0)
-    out[rr, kk] = grad.T
+        r = np.where(fin[..., None], 1.0 / (1j * ww[..., None] - lam[:, None, :]), 0.0)     # (R, k, n)
+        Tm = np.einsum("rzn,rkn,rnw->rkzw", Ct, r, Bt) + D[:, None]
+    bad = ~ch.ok[rows]
+    if np.any(bad):
+        Tm = np.array(Tm)
+        for i in np.flatnonzero(bad):
+            s_ = rows[i]
+            Tm[i] = np.where(fin[i][:, None, None],
+                             _solve_response(ch.A[s_], ch.B[s_], ch.C[s_], ch.D[s_], ww[i]), ch.D[s_])
+    Tm = np.where(np.isfinite(Tm), Tm, 0.0)
+    if ch.siso:
+        t = Tm[..., 0, 0]
+        at = np.abs(t)
+        u = np.where(at > 0, t / np.where(at > 0, at, 1.0), 1.0)[..., None]          # (R, k, 1)
+        v = np.ones(t.shape + (1,), complex)
+    else:
+        R_, k_ = Tm.shape[:2]
+        u, v = _svd_vectors(Tm.reshape((R_ * k_,) + Tm.shape[2:]))
+        u, v = u.reshape(R_, k_, -1), v.reshape(R_, k_, -1)
+    with np.errstate(all="ignore"):
+        xh = np.einsum("rmn,rkn,rnw,rkw->rkm", V, r, Bt, v)                   # (jw - A)^-1 B v
+        yh = np.einsum("rkz,rzn,rkn,rnm->rkm", np.conj(u), Ct, r, Vi)         # u^H C (jw - A)^-1
+        if np.any(bad):
+            for i in np.flatnonzero(bad):
+                s_ = rows[i]
+                n = ch.A.shape[-1]
+                for j in np.flatnonzero(fin[i]):
+                    M = 1j * ww[i, j] * np.eye(n) - ch.A[s_]
+                    xh[i, j] = _solve(M[None], (ch.B[s_] @ v[i, j])[None, :, None])[0, :, 0]
+                    yh[i, j] = np.conj(_solve(np.conj(M.T)[None], np.conj(np.conj(u[i, j]) @ ch.C[s_])[None, :, None])[0, :, 0])
+        xh = np.where(np.isfinite(xh), xh, 0.0)
+        yh = np.where(np.isfinite(yh), yh, 0.0)
+    sr = src[rows]
+    if isinstance(iw, np.ndarray):             # one SISO channel per row
+        jw_, jz_ = iw[rows], iz[rows]
+        dBg = np.moveaxis(dB[:, sr, :, jw_], 0, 1)[..., None]
+        dCg = dC[:, sr, jz_, :][:, :, None, :]
+        dDg = dD[:, sr, jz_, jw_][..., None, None]
+    else:
+        dBg, dCg, dDg = dB[:, sr][..., :, iw], dC[:, sr][..., iz, :], dD[:, sr][..., iz, :][..., iw]
+    cu = np.conj(u)
+    with np.errstate(all="ignore"):
+        g = (np.einsum("rkz,drzn,rkn->rkd", cu, dCg, xh)
+             + np.einsum("rkn,drkn->rkd", yh, np.matmul(dA[:, sr], np.swapaxes(xh, 1, 2)[None]).swapaxes(2, 3))
+             + np.einsum("rkn,drnw,rkw->rkd", yh, dBg, v)
+             + np.einsum("rkz,drzw,rkw->rkd", cu, dDg, v))
+    b = bounds.take(rows)
+    bm = np.where(fin, b.mag(ww), b.inf[:, None])
+    grad = np.real(g) / bm[..., None]
+    grad = np.where(np.isfinite(grad) & live[rows][..., None], grad, 0.0)
+    out[rows] = grad
     return out
 
 

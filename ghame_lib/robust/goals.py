@@ -151,6 +151,18 @@ def _step_error_norm2_expm(A, B, C, D, horizon):
     return max(float(quad + lin + e_inf**2 * horizon), 0.0) if n else e_inf**2 * horizon
 
 
+def _phi(m, em1, h):
+    """``(exp(m h) - 1) / m`` given ``em1 ~ exp(m h) - 1`` (recomputed with expm1 where ``|m h|`` is
+    small, where the difference would cancel); ``h`` at ``m = 0``."""
+    mh = m * h
+    small = np.abs(mh) < 0.1
+    if np.any(small):
+        em1 = np.array(em1)
+        em1[small] = np.expm1(mh[small])
+    zero = np.abs(mh) < 1e-12
+    return np.where(zero, h, em1 / np.where(zero, 1.0, m))
+
+
 def step_error_norm2(A, B, C, D, horizon: float, cond_max: float = 1e7):
     """``int_0^h e(t)^2 dt`` for the unit-step response ``e`` of stable SISO systems.
 
@@ -163,7 +175,8 @@ def step_error_norm2(A, B, C, D, horizon: float, cond_max: float = 1e7):
 
     Leading batch axes are allowed (``A`` of shape ``(..., n, n)``).  Systems
     whose eigenvector matrix has a condition number above ``cond_max`` (nearly
-    defective) are evaluated with the Lyapunov equation and ``expm`` instead:
+    defective; the Frobenius-norm condition number, an upper bound of the
+    2-norm one) are evaluated with the Lyapunov equation and ``expm`` instead:
     ``x0' (W - e^{A'h} W e^{Ah}) x0 + 2 e_inf C A^-1 (e^{Ah} - I) x0 + e_inf^2 h``,
     ``x0 = A^-1 B``, ``A' W + W A + C' C = 0``.
     """
@@ -174,20 +187,23 @@ def step_error_norm2(A, B, C, D, horizon: float, cond_max: float = 1e7):
     if n == 0:
         return (D[..., 0, 0] ** 2) * h
     lam, V = np.linalg.eig(A)
-    CV = np.einsum("...i,...ij->...j", C[..., 0, :], V)
-    VB = np.linalg.solve(V, B[..., :, 0].astype(complex)[..., None])[..., 0]
-    c = CV * VB / lam
-    e_inf = D[..., 0, 0] - np.real(np.sum(c, axis=-1))
-
-    def phi(m):
-        small = np.abs(m * h) < 1e-12
-        safe = np.where(small, 1.0, m)
-        return np.where(small, h, np.expm1(m * h) / safe)
-
-    I1 = np.real(np.sum(c * phi(lam), axis=-1))
-    I2 = np.real(np.einsum("...i,...j,...ij->...", c, c, phi(lam[..., :, None] + lam[..., None, :])))
+    with np.errstate(all="ignore"):
+        try:
+            Vi = np.linalg.inv(V)
+        except np.linalg.LinAlgError:
+            Vi = np.full(V.shape, np.nan + 0j)
+        # Frobenius condition number: an upper bound of the 2-norm one, without an SVD
+        cond = np.linalg.norm(V, axis=(-2, -1)) * np.linalg.norm(Vi, axis=(-2, -1))
+        CV = np.einsum("...i,...ij->...j", C[..., 0, :], V)
+        VB = np.einsum("...ij,...j->...i", Vi, B[..., :, 0])
+        c = CV * VB / lam
+        e_inf = D[..., 0, 0] - np.real(np.sum(c, axis=-1))
+        E = np.exp(lam * h)
+        I1 = np.real(np.sum(c * _phi(lam, E - 1.0, h), axis=-1))
+        M = lam[..., :, None] + lam[..., None, :]
+        I2 = np.real(np.einsum("...i,...j,...ij->...", c, c,
+                               _phi(M, E[..., :, None] * E[..., None, :] - 1.0, h)))
     J = e_inf**2 * h + 2.0 * e_inf * I1 + I2
-    cond = np.linalg.cond(V)
     bad = ~(cond < cond_max)
     if np.any(bad):
         J = np.array(J, dtype=float, copy=True).reshape(batch)

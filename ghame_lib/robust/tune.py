@@ -92,7 +92,7 @@ __all__ = ["tune", "evaluate", "hinfstruct", "TuneResult", "GoalReport", "StartR
 
 DEFAULTS = dict(slsqp_iter=100, slsqp_ftol=1e-9, restarts=30, frequencies=40, trust_radius=0.5, trust_max=16.0, restart_rtol=1e-5, exact_rounds=3,
                 exact_rtol=1e-6, decay_margin=1e-6, stabilise_margin=1e-3, peaks=3,
-                wc_local=2, wc_iters=25, start_restarts=4)
+                wc_local=2, wc_iters=25, start_restarts=1)
 """Optimiser settings (keyword options of :func:`tune`):
 
 ``slsqp_iter``/``slsqp_ftol`` SLSQP iteration cap and tolerance per run; ``restarts``
