@@ -63,6 +63,7 @@ which errs on the safe side (more candidate crossings, shorter intervals).
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -631,7 +632,7 @@ class _Cover:
 
 def certify_frequencies(A, B, C, D, blocks, level: float, start_frequencies=(), stop_above: float = math.inf,
                         max_scalings: int = 80, margin: float = 1e-6, slack: float = 1e-3,
-                        presweep: bool = True) -> FrequencyCertificate:
+                        presweep: bool = True, deadline: float | None = None) -> FrequencyCertificate:
     """Prove ``skewed mu(M(jw)) <= L`` for every ``w`` in ``[0, inf]``, raising ``L`` from ``level`` as needed.
 
     Parameters
@@ -653,6 +654,8 @@ def certify_frequencies(A, B, C, D, blocks, level: float, start_frequencies=(), 
     slack : float
         When a frequency's bound exceeds the level, the level is raised to
         ``(1 + slack)`` times that bound (room for the scalings to cover an interval).
+    deadline : float, optional
+        ``time.perf_counter()`` value after which the search gives up (``complete=False``).
     presweep : bool
         First evaluate the bound at the moduli and imaginary parts of the
         poles of ``M`` (at most 12), to start from a level near the peak.
@@ -681,6 +684,7 @@ def certify_frequencies(A, B, C, D, blocks, level: float, start_frequencies=(), 
         cand = cand[cand > 0]
         if cand.size > 12:
             cand = cand[np.linspace(0, cand.size - 1, 12).round().astype(int)]
+        cand = np.concatenate([[0.0], cand, [math.inf]])      # real mu often peaks at w = 0
         vals = []
         xw = None
         for wc in cand:
@@ -692,6 +696,7 @@ def certify_frequencies(A, B, C, D, blocks, level: float, start_frequencies=(), 
         order = np.argsort(-np.asarray(vals), kind="stable")[:3]
         start_frequencies = [float(cand[i]) for i in order] + list(start_frequencies)
     queue = [float(w) for w in start_frequencies]
+    crawl = 0
     lam_a = np.abs(lam) if lam.size else np.ones(1)
     w_small = 1e-3 * max(float(np.min(lam_a[lam_a > 0])) if np.any(lam_a > 0) else 1.0, 1e-9)
 
@@ -709,7 +714,7 @@ def certify_frequencies(A, B, C, D, blocks, level: float, start_frequencies=(), 
             w = cover.first_gap()
             if w is None:
                 return done(True)
-        if count >= max_scalings:
+        if count >= max_scalings or (deadline is not None and time.perf_counter() > deadline):
             return done(False)
         # at w = 0 a real M leaves G undetermined; scalings from a slightly higher frequency
         # cover an interval instead of a point
@@ -753,6 +758,13 @@ def certify_frequencies(A, B, C, D, blocks, level: float, start_frequencies=(), 
         below, above = ws[ws < w], ws[ws > w]
         lo = float(below[-1]) if below.size else 0.0
         hi = float(above[0]) if above.size else math.inf
+        # crawling (intervals that end just beside their scaling point, e.g. next to a jump of
+        # real mu): raise the level geometrically
+        short = (0 < lo and w / lo < 1.05) or (np.isfinite(hi) and hi / max(w, 1e-300) < 1.05)
+        crawl = crawl + 1 if short else 0
+        if crawl >= 3 and L * (1 + 10 * slack) <= stop_above:
+            L *= 1 + 10 * slack
+            crawl = 0
         if not _spot_check(A, B, C, D, sc, mb.x, L, w, lo, hi):
             cover.add(w, w, True, True)           # the crossings were not located reliably
             queue.insert(0, w * (1 + 1e-3) + 1e-6)

@@ -1,0 +1,537 @@
+"""Guaranteed robustness over a box of real parameters: robust stability, worst-case gain, worst-case disk margin.
+
+Python counterparts of MATLAB's ``robstab``, ``wcgain`` and ``wcdiskmargin``
+for models affine in normalised real parameters ``delta`` in ``[-1, 1]^p``
+(:class:`ghame_lib.uncertainty.UncertainSS`).  Every result has two sides:
+
+* a **guaranteed** side, from mixed-mu upper bounds (D,G scalings,
+  :mod:`ghame_lib.robust.mu`) on the LFT of every box of a branch-and-bound
+  partition (:mod:`ghame_lib.robust.lft`), each proven over **all
+  frequencies** ``[0, inf]`` by the Hamiltonian interval test of
+  :func:`ghame_lib.robust.mu.certify_frequencies`;
+* an **attained** side, from parameters inside the box where the value is
+  evaluated exactly (an exact H-infinity norm, or a closed-loop pole on the
+  imaginary axis), returned as ``worst_parameters``.
+
+Branch and bound: the box is split in halves along its widest side (ties: the
+parameter whose sub-boxes differ most), every new box's centre is evaluated
+(raising the attained side), and a box is dropped once its certificate proves
+the target ``attained * (1 + gap)``.  It stops when no box is left (gap
+reached) or when the time budget or box count is spent; then the remaining
+boxes are bounded on their own and the gap reached is reported.
+
+What "guaranteed" means here: the bound holds for every parameter in the box
+and every frequency, up to the floating-point rounding of the eigenvalue
+problems behind each certificate (see :mod:`ghame_lib.robust.mu`).  Where a
+certificate could not cover every frequency, ``guarantee`` says so and the
+bound is not claimed beyond the covered intervals.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ghame_lib.robust.hinf import hinf_norm
+from ghame_lib.robust.lft import affine_terms, lft_from_affine
+from ghame_lib.robust.mu import Block, certify_frequencies
+
+__all__ = ["RobustResult", "robust_stability", "worst_case_gain", "worst_case_disk_margin"]
+
+
+@dataclass(frozen=True)
+class RobustResult:
+    """Two-sided result of a guaranteed robustness analysis.
+
+    Attributes
+    ----------
+    quantity : str
+        ``"stability_margin"`` (factor by which the box may grow), ``"gain"``
+        (worst-case H-infinity gain) or ``"disk_alpha"`` (worst-case disk size).
+    lower, upper : float
+        The true worst-case value lies in ``[lower, upper]``.  For a gain the
+        guaranteed side is ``upper``; for a margin or a disk size it is ``lower``.
+    guaranteed : float
+        The guaranteed side (``upper`` for a gain, ``lower`` for a margin).
+    attained : float
+        The side attained at ``worst_parameters``.
+    gap : float
+        ``upper / lower - 1``.
+    worst_parameters : ndarray
+        Normalised deviations where ``attained`` is attained.
+    worst_frequency : float
+        Frequency [rad/s] where it is attained.
+    guarantee : str
+        What the guaranteed side holds over.
+    boxes : int
+        Boxes certified in the branch and bound.
+    elapsed_s : float
+    """
+
+    quantity: str
+    lower: float
+    upper: float
+    guaranteed: float
+    attained: float
+    gap: float
+    worst_parameters: np.ndarray
+    worst_frequency: float
+    guarantee: str
+    boxes: int
+    elapsed_s: float
+    complete: bool = True
+    details: dict = field(default_factory=dict)
+
+    def as_dict(self) -> dict:
+        def num(x):
+            return float(x) if np.isfinite(x) else None
+        return {"quantity": self.quantity, "lower": num(self.lower), "upper": num(self.upper),
+                "gap": num(self.gap), "worst_parameters": [float(v) for v in self.worst_parameters],
+                "worst_frequency": num(self.worst_frequency), "guarantee": self.guarantee,
+                "boxes": int(self.boxes), "elapsed_s": float(self.elapsed_s)}
+
+
+class _Problem:
+    """An affine model and a transform of its LFT (feedback, channel selection, offset)."""
+
+    def __init__(self, unc, transform=None):
+        self.S0, self.n, self.terms = affine_terms(unc)
+        self.p = len(self.terms)
+        self.names = tuple(getattr(unc, "names", [f"p{k}" for k in range(self.p)]))
+        self.transform = transform or (lambda lft: lft)
+        full = lft_from_affine(self.S0, self.n, self.terms, self.names)
+        self.repeats = full.repeats
+        self.full = self.transform(full)
+
+    def lft(self, center, halfwidth):
+        return self.transform(lft_from_affine(self.S0, self.n, self.terms, self.names, center, halfwidth,
+                                              repeats=self.repeats))
+
+    def point(self, delta):
+        """``(A, B, C, D)`` of the plant part at deviations ``delta`` (no uncertainty left)."""
+        return self.full.upper(np.asarray(delta, float))
+
+    def real_blocks(self, scaled):
+        return [Block.real(r, scaled) for r in self.repeats if r > 0]
+
+
+def _stable(A):
+    return bool(A.size == 0 or np.max(np.linalg.eigvals(A).real) < -1e-9)
+
+
+def _m_matrices(m, plant=True):
+    if plant:
+        return m.A, m.B, m.C, m.D
+    nd = m.nd
+    return m.A, m.B[:, :nd], m.C[:nd], m.D[:nd, :nd]
+
+
+def _split(center, halfwidth, k):
+    c1, c2 = center.copy(), center.copy()
+    h = halfwidth.copy()
+    h[k] *= 0.5
+    c1[k] -= h[k]
+    c2[k] += h[k]
+    return (c1, h), (c2, h.copy())
+
+
+def _vertices(center, halfwidth):
+    p = center.size
+    if p > 10:
+        return [center]
+    return [center + halfwidth * np.array(v) for v in itertools.product((-1.0, 1.0), repeat=p)]
+
+
+def _freq_text(complete):
+    return "every frequency in [0, inf]" if complete else "the certified frequency intervals only"
+
+
+# --------------------------------------------------------------------------
+# worst-case gain (maximise a skewed mu over the box)
+# --------------------------------------------------------------------------
+def _bnb_gain(prob: _Problem, value_at, gap, time_budget_s, max_boxes, box=None, seed=0):
+    """Branch and bound for ``max over the box of sup_w sigma(T(delta, jw))``.
+
+    Returns ``(attained, upper, worst_delta, worst_w, boxes, complete_freq, reached)``.
+    """
+    t0 = time.perf_counter()
+    p = prob.p
+    c0 = np.zeros(p) if box is None else np.asarray(box[0], float)
+    h0 = np.ones(p) if box is None else np.asarray(box[1], float)
+    best_v, best_d, best_w = -math.inf, c0.copy(), math.nan
+
+    def evaluate(d):
+        nonlocal best_v, best_d, best_w
+        v, w = value_at(d)
+        if v > best_v:
+            best_v, best_d, best_w = v, np.array(d, float), w
+        return v
+
+    for d in [c0] + _vertices(c0, h0):
+        evaluate(d)
+    if not np.isfinite(best_v):
+        return best_v, math.inf, best_d, best_w, 0, True, True
+    # local polish of the attained side from the best point (coordinate steps, shrinking)
+    step = 0.25 * h0
+    for _ in range(6):
+        improved = False
+        for k in range(p):
+            for s in (-1.0, 1.0):
+                d = best_d.copy()
+                d[k] = np.clip(d[k] + s * step[k], c0[k] - h0[k], c0[k] + h0[k])
+                if evaluate(d) >= best_v and np.array_equal(best_d, d):
+                    improved = True
+        if not improved:
+            step = step * 0.5
+    blocks_of = lambda m: prob.real_blocks(False) + [Block.full(m.nu, m.ny, True)]  # noqa: E731
+    queue = [(math.inf, c0, h0)]
+    leaves = []             # (level, complete) of certified boxes
+    boxes = 0
+    reached = True
+    while queue:
+        if time.perf_counter() - t0 > time_budget_s or boxes >= max_boxes:
+            reached = False
+            break
+        queue.sort(key=lambda q: -q[0])
+        est, c, h = queue.pop(0)
+        m = prob.lft(c, h)
+        if not _stable(m.A):
+            evaluate(c)
+            leaves.append((math.inf, True))
+            continue
+        if not np.isfinite(best_v):
+            break
+        target = best_v * (1.0 + gap)
+        cert = certify_frequencies(*_m_matrices(m), blocks_of(m), level=target,
+                                   start_frequencies=[best_w if np.isfinite(best_w) else 0.0],
+                                   stop_above=target, deadline=t0 + time_budget_s)
+        boxes += 1
+        if cert.complete:
+            leaves.append((cert.level, True))
+            continue
+        k = int(np.argmax(h))
+        for cc, hh in _split(c, h, k):
+            evaluate(cc)
+            queue.append((cert.peak_value, cc, hh))
+    complete_freq = True
+    for est, c, h in queue:      # budget spent: bound the remaining boxes on their own
+        m = prob.lft(c, h)
+        if not _stable(m.A):
+            leaves.append((math.inf, True))
+            continue
+        cert = certify_frequencies(*_m_matrices(m), blocks_of(m), level=best_v * (1.0 + gap),
+                                   start_frequencies=[best_w if np.isfinite(best_w) else 0.0],
+                                   slack=gap / 4)
+        boxes += 1
+        leaves.append((cert.level, cert.complete))
+    upper = max([lv for lv, _ in leaves] + [best_v])
+    complete_freq = all(cp for _, cp in leaves)
+    return best_v, upper, best_d, best_w, boxes, complete_freq, reached
+
+
+def _hinf_value(prob):
+    def value_at(d):
+        A, B, C, D = prob.point(d)
+        g, w = hinf_norm((A, B, C, D), tol=1e-9)
+        return float(g), float(w)
+    return value_at
+
+
+def worst_case_gain(unc, transform=None, gap: float = 0.01, time_budget_s: float = 10.0,
+                    max_boxes: int = 400) -> RobustResult:
+    """Worst-case H-infinity gain of an affine uncertain system over its box (MATLAB ``wcgain``).
+
+    Parameters
+    ----------
+    unc : UncertainSS
+        Affine in ``delta`` in ``[-1, 1]^p`` (anything with ``n_parameters``,
+        ``matrices(delta)`` and ``names``).
+    transform : callable, optional
+        ``LFT -> LFT`` applied to the LFT of every box before bounding (e.g. a
+        feedback, a channel selection, a weight, a lower LFT with a controller);
+        the gain is that of the transformed plant part.
+    gap : float
+        Requested relative gap ``upper / lower - 1``.
+    time_budget_s : float
+        Wall-clock budget of the branch and bound [s].
+    max_boxes : int
+        Cap on the number of certified boxes.
+
+    Returns
+    -------
+    RobustResult
+        ``upper`` guaranteed (every parameter, every frequency), ``lower``
+        attained at ``worst_parameters`` and ``worst_frequency`` (an exact
+        H-infinity norm); ``inf`` if some parameter destabilises.
+
+    Examples
+    --------
+    >>> import control as ct
+    >>> from ghame_lib.uncertainty import UReal, UncertainSS
+    >>> a = UReal("a", 2.0, percent=50)          # G = 1 / (s + a), a in [1, 3]: worst gain 1 at a = 1
+    >>> unc = UncertainSS.from_function(lambda v: ct.ss([[-v["a"]]], [[1.0]], [[1.0]], [[0.0]]), [a])
+    >>> r = worst_case_gain(unc)
+    >>> round(r.lower, 6), r.upper <= 1.0 * 1.01, r.worst_parameters
+    (1.0, True, array([-1.]))
+    """
+    t0 = time.perf_counter()
+    prob = _Problem(unc, transform)
+    lo, up, d, w, boxes, cf, reached = _bnb_gain(prob, _hinf_value(prob), gap, time_budget_s, max_boxes)
+    g = up / lo - 1.0 if lo > 0 and np.isfinite(up) else math.inf
+    text = (f"upper bound {up:.6g} holds for every parameter in the box and {_freq_text(cf)} "
+            f"(D,G-scaling certificates on {boxes} boxes); lower bound attained at worst_parameters; "
+            f"relative gap {100 * g:.2f} %" + ("" if reached else " (budget spent before the requested gap)"))
+    if not np.isfinite(lo):
+        text = "not robustly stable: the gain is infinite at worst_parameters"
+    return RobustResult("gain", lo, up, up, lo, g, d, w, text, boxes, time.perf_counter() - t0,
+                        bool(cf and reached))
+
+
+# --------------------------------------------------------------------------
+# worst-case disk margin
+# --------------------------------------------------------------------------
+def worst_case_disk_margin(unc_loop, loop=0, skew: float = 0.0, gap: float = 0.01, time_budget_s: float = 10.0,
+                           max_boxes: int = 400) -> RobustResult:
+    """Worst-case disk margin of one channel of an uncertain loop (MATLAB ``wcdiskmargin``, loop at a time).
+
+    The loop ``L(delta)`` (negative feedback ``u = -y``) is broken at channel
+    ``loop`` with the other channels closed; its disk size at ``delta`` is
+    ``1 / ||S_kk + (skew - 1)/2||_inf`` (``S = (I + L)^-1``, Seiler, Packard
+    & Gahinet 2020), and zero if the closed loop is unstable.  The worst case
+    over the box is a worst-case gain of ``S_kk + (skew - 1)/2``: mixed mu with
+    the real parameters and one complex performance scalar.
+
+    Parameters
+    ----------
+    unc_loop : UncertainSS
+        Square loop, affine in ``delta``.
+    loop : int
+        Channel index.
+    skew : float
+        Disk skew sigma.
+    gap, time_budget_s, max_boxes :
+        As for :func:`worst_case_gain`.
+
+    Returns
+    -------
+    RobustResult
+        ``quantity = "disk_alpha"``: ``lower`` is the guaranteed disk size
+        (stable for every parameter in the box and every disk factor of that
+        size, at every frequency), ``upper`` the disk margin attained at
+        ``worst_parameters``.  ``details`` holds the disk gain and phase
+        margins (dB, deg) of both sides.
+
+    Examples
+    --------
+    >>> import control as ct
+    >>> from ghame_lib.uncertainty import UReal, UncertainSS
+    >>> k = UReal("k", 1.0, percent=20)          # L = k / (s + 1): S = (s + 1)/(s + 1 + k)
+    >>> unc = UncertainSS.from_function(lambda v: ct.ss([[-1.0]], [[v["k"]]], [[1.0]], [[0.0]]), [k])
+    >>> r = worst_case_disk_margin(unc)
+    >>> round(r.upper, 4), r.lower >= r.upper / 1.01     # |S + (-1/2)| peaks at w = 0 for k = 0.8
+    (2.0, True)
+    """
+    from ghame_lib.robust.margins import disk_gains
+
+    t0 = time.perf_counter()
+    offset = 0.5 * (skew - 1.0)
+
+    def transform(lft):
+        return lft.feedback().select([loop], [loop]).add_feedthrough([[offset]])
+
+    prob = _Problem(unc_loop, transform)
+    value_at = _hinf_value(prob)
+    lo, up, d, w, boxes, cf, reached = _bnb_gain(prob, value_at, gap, time_budget_s, max_boxes)
+    a_guar = 1.0 / up if up > 0 else math.inf
+    a_att = 1.0 / lo if lo > 0 else math.inf
+    g = a_att / a_guar - 1.0 if a_guar > 0 else math.inf
+    gdb = lambda a: disk_gains(a, skew)[2:] if np.isfinite(a) else (math.inf, 180.0)  # noqa: E731
+    det = {"guaranteed_dgm_db": gdb(a_guar)[0], "guaranteed_dpm_deg": gdb(a_guar)[1],
+           "attained_dgm_db": gdb(a_att)[0], "attained_dpm_deg": gdb(a_att)[1], "skew": skew}
+    text = (f"disk size {a_guar:.6g} guaranteed for every parameter in the box and {_freq_text(cf)} "
+            f"(D,G-scaling certificates on {boxes} boxes); disk margin {a_att:.6g} attained at "
+            f"worst_parameters; relative gap {100 * g:.2f} %"
+            + ("" if reached else " (budget spent before the requested gap)"))
+    if not np.isfinite(lo):
+        a_guar = a_att = 0.0
+        g = 0.0
+        text = "not robustly stable: the closed loop is unstable at worst_parameters (disk margin 0)"
+    return RobustResult("disk_alpha", a_guar, a_att, a_guar, a_att, g, d, w, text, boxes,
+                        time.perf_counter() - t0, bool(cf and reached), det)
+
+
+# --------------------------------------------------------------------------
+# robust stability margin
+# --------------------------------------------------------------------------
+def _crossing_scale(prob_cl, v, k_max):
+    """Smallest ``k in (0, k_max]`` with a closed-loop pole on the imaginary axis along ``delta = k v``.
+
+    Returns ``(k, w)`` (``inf, nan`` if stable up to ``k_max``); ``k`` is bracketed by bisection
+    to 1e-12 relative, ``w`` [rad/s] is the modulus of the imaginary part of the crossing pole.
+    """
+    m = prob_cl.full
+
+    def absc(k):
+        A = m.upper(k * v)[0]
+        return float(np.max(np.linalg.eigvals(A).real)) if A.size else -math.inf
+
+    ks = np.linspace(0.0, k_max, 25)[1:]
+    prev = 0.0
+    for k in ks:
+        if absc(k) >= 0:
+            a, b = prev, k
+            while b - a > 1e-12 * b:
+                mid = 0.5 * (a + b)
+                if absc(mid) >= 0:
+                    b = mid
+                else:
+                    a = mid
+            lam = np.linalg.eigvals(m.upper(b * v)[0])
+            return float(b), float(abs(lam[np.argmax(lam.real)].imag))
+        prev = k
+    return math.inf, math.nan
+
+
+def robust_stability(unc, feedback: bool = True, gap: float = 0.02, k_max: float = 20.0,
+                     time_budget_s: float = 10.0, max_boxes: int = 400, n_random: int = 8,
+                     seed: int = 0) -> RobustResult:
+    """Robust stability margin over the parameter box (MATLAB ``robstab``).
+
+    The margin ``k`` is the factor by which the box may grow before the
+    system becomes unstable: stable for every ``delta`` with
+    ``||delta||_inf < k``.
+
+    Parameters
+    ----------
+    unc : UncertainSS
+        Affine in ``delta``.  With ``feedback=True`` it is a square loop ``L``
+        closed with unit negative feedback; otherwise the stability of ``unc``
+        itself (its ``A(delta)``) is analysed.
+    gap : float
+        Requested relative gap ``upper / lower - 1``.
+    k_max : float
+        Largest margin searched for (a margin above it is reported as ``>= k_max``).
+    time_budget_s, max_boxes :
+        Budget of the branch and bound.
+    n_random : int
+        Seeded random directions searched for destabilising parameters (besides the vertices).
+    seed : int
+
+    Returns
+    -------
+    RobustResult
+        ``lower``: guaranteed margin (mu upper bounds on every box of the
+        partition of ``lower * box``, all frequencies); ``upper``: a
+        destabilising ``delta = worst_parameters`` with
+        ``||delta||_inf = upper`` puts a pole at ``+- j worst_frequency``.
+
+    Examples
+    --------
+    >>> import control as ct
+    >>> from ghame_lib.uncertainty import UReal, UncertainSS
+    >>> a = UReal("a", -1.0, percent=50)            # x' = a x, a in [-1.5, -0.5]: unstable at a = 0, k = 2
+    >>> unc = UncertainSS.from_function(lambda v: ct.ss([[v["a"]]], [[1.0]], [[1.0]], [[0.0]]), [a])
+    >>> r = robust_stability(unc, feedback=False)
+    >>> round(r.upper, 6), r.lower >= 2.0 / 1.02
+    (2.0, True)
+    """
+    t0 = time.perf_counter()
+    prob = _Problem(unc, (lambda lft: lft.feedback()) if feedback else None)
+    p = prob.p
+    if not _stable(prob.full.A):
+        return RobustResult("stability_margin", 0.0, 0.0, 0.0, 0.0, 0.0, np.zeros(p), math.nan,
+                            "unstable at the nominal parameters", 0, time.perf_counter() - t0)
+    # destabilising side: rays through the vertices and seeded random directions, then a local polish
+    rng = np.random.default_rng(seed)
+    dirs = [np.array(v) for v in itertools.product((-1.0, 1.0), repeat=p)] if p <= 10 else []
+    for _ in range(int(n_random)):
+        v = rng.uniform(-1, 1, p)
+        dirs.append(v / np.max(np.abs(v)))
+    k_ub, d_ub, w_ub = math.inf, np.zeros(p), math.nan
+    for v in dirs:
+        k, w = _crossing_scale(prob, v, min(k_max, k_ub) if np.isfinite(k_ub) else k_max)
+        if k < k_ub:
+            k_ub, d_ub, w_ub = k, k * v, w
+    if np.isfinite(k_ub):
+        v0 = d_ub / k_ub
+        step = 0.25
+        for _ in range(12):
+            improved = False
+            for j in range(p):
+                for s in (-1.0, 1.0):
+                    v = v0.copy()
+                    v[j] = np.clip(v[j] + s * step, -1, 1)
+                    if np.max(np.abs(v)) == 0:
+                        continue
+                    v = v / np.max(np.abs(v))
+                    k, w = _crossing_scale(prob, v, k_ub * 1.0000001)
+                    if k < k_ub:
+                        k_ub, d_ub, w_ub, v0, improved = k, k * v, w, v, True
+            if not improved:
+                step *= 0.5
+    blocks = prob.real_blocks(True)
+    # guaranteed side: mu upper bound on the whole box (all frequencies), then branch and bound at k_t
+    m_full = prob.lft(np.zeros(p), np.ones(p))
+    cert = certify_frequencies(*_m_matrices(m_full, plant=False), blocks, level=0.0,
+                               start_frequencies=[w_ub] if np.isfinite(w_ub) else [0.0], slack=gap / 4)
+    k_lb = 1.0 / cert.level if cert.complete and cert.level > 0 else (math.inf if cert.complete else 0.0)
+    k_lb = min(k_lb, k_ub)
+    boxes, complete = 1, cert.complete
+    reached = not np.isfinite(k_ub) or k_ub <= k_lb * (1 + gap)
+    while not reached and np.isfinite(k_ub):
+        if time.perf_counter() - t0 > time_budget_s or boxes >= max_boxes:
+            break
+        k_t = k_ub / (1.0 + 0.5 * gap)
+        queue = [(np.zeros(p), k_t * np.ones(p))]
+        ok = True
+        while queue:
+            if time.perf_counter() - t0 > time_budget_s or boxes >= max_boxes:
+                ok = False
+                break
+            c, h = queue.pop()
+            m = prob.lft(c, h)
+            if not _stable(m.A):
+                k, w = _crossing_scale(prob, c / np.max(np.abs(c)), np.max(np.abs(c)) * 1.0000001)
+                if k < k_ub:
+                    k_ub, d_ub, w_ub = k, k * c / np.max(np.abs(c)), w
+                ok = False
+                break
+            cc = certify_frequencies(*_m_matrices(m, plant=False), blocks, level=1.0 / (1.0 + 1e-6),
+                                     start_frequencies=[w_ub] if np.isfinite(w_ub) else [0.0],
+                                     stop_above=1.0 / (1.0 + 1e-6), deadline=t0 + time_budget_s)
+            boxes += 1
+            if cc.complete:
+                continue
+            # a box with an unstable point? test its vertices on the way down
+            for vtx in _vertices(c, h):
+                if not _stable(prob.full.upper(vtx)[0]):
+                    nv = vtx / np.max(np.abs(vtx))
+                    k, w = _crossing_scale(prob, nv, np.max(np.abs(vtx)) * 1.0000001)
+                    if k < k_ub:
+                        k_ub, d_ub, w_ub = k, k * nv, w
+                    ok = False
+                    break
+            if not ok:
+                break
+            queue.extend(_split(c, h, int(np.argmax(h))))
+        if ok:
+            k_lb = max(k_lb, k_t)
+            reached = True
+        elif k_ub <= k_lb * (1 + gap):
+            reached = True
+    k_lb = min(k_lb, k_ub)
+    g = k_ub / k_lb - 1.0 if k_lb > 0 else math.inf
+    if np.isfinite(k_ub):
+        text = (f"stable for every parameter with ||delta||_inf < {k_lb:.6g} (box scaled by that factor) "
+                f"and {_freq_text(complete)} (mu upper bounds, {boxes} boxes); a pole reaches the "
+                f"imaginary axis at worst_parameters (||delta||_inf = {k_ub:.6g}); relative gap {100 * g:.2f} %"
+                + ("" if reached else " (budget spent before the requested gap)"))
+    else:
+        text = (f"stable for every parameter with ||delta||_inf < {k_lb:.6g} ({_freq_text(complete)}); "
+                f"no destabilising parameters found up to {k_max:g} times the box")
+    return RobustResult("stability_margin", k_lb, k_ub, k_lb, k_ub, g, d_ub, w_ub, text, boxes,
+                        time.perf_counter() - t0, bool(complete and reached))
