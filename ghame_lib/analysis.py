@@ -742,3 +742,76 @@ def complementary_sensitivity(Ljw):
     Ljw = np.asarray(Ljw)
     eye = np.eye(Ljw.shape[-1])
     return np.swapaxes(np.linalg.solve(np.swapaxes(eye + Ljw, -1, -2), np.swapaxes(Ljw, -1, -2)), -1, -2)
+
+
+# --------------------------------------------------------------------------
+# guaranteed bounds over the box (mixed mu + branch and bound)
+# --------------------------------------------------------------------------
+GUARANTEED_LOOPS = ("input", "n_z", "q")
+"""Loops with guaranteed (two-sided) worst-case disk margins; the multiloop margin has none yet."""
+
+_LOOP_KEY = {"input": ("Li", 0), "n_z": ("Lo", 0), "q": ("Lo", 1)}
+
+
+def guaranteed_margins(models, ctrl, gap: float = 0.01, stability_gap: float = 0.02, time_budget_s: float = 10.0,
+                       loops=GUARANTEED_LOOPS, skew: float = 0.0, indices=None, progress: bool = False) -> list:
+    """Guaranteed worst-case disk margins and robust stability margins over the +-20 % box.
+
+    For every model: :func:`ghame_lib.robust.robustness.robust_stability` of the loop
+    closed at the plant input, and
+    :func:`ghame_lib.robust.robustness.worst_case_disk_margin` of each loop of
+    ``loops`` (loop at a time; the multiloop margin is not covered).
+
+    Parameters
+    ----------
+    models : list of UncertainSS
+    ctrl : dict or str
+    gap, stability_gap : float
+        Requested relative gaps of the disk sizes and of the stability margin.
+    time_budget_s : float
+        Branch-and-bound budget of each analysis [s].
+    indices : list of int, optional
+        0-based grid index of each model (default ``0, 1, ...``).
+
+    Returns
+    -------
+    list of dict
+        ``{"index", "name", "stability": RobustResult, "loops": {loop: RobustResult}}``
+        (``index`` 1-based as thesis Table 4).
+    """
+    from ghame_lib.robust.robustness import robust_stability, worst_case_disk_margin
+
+    indices = list(range(len(models))) if indices is None else [int(i) for i in indices]
+    out = []
+    for i, model in tqdm(list(zip(indices, models)), desc="guaranteed", disable=not progress, leave=False):
+        ul = UncertainLoops(model, ctrl, skew)
+        row = {"index": i + 1, "name": getattr(model.nominal, "name", f"model {i + 1}"),
+               "stability": robust_stability(ul.loops["Li"], gap=stability_gap, time_budget_s=time_budget_s),
+               "loops": {}}
+        for lp in loops:
+            key, ch = _LOOP_KEY[lp]
+            row["loops"][lp] = worst_case_disk_margin(ul.loops[key], ch, skew, gap, time_budget_s)
+        out.append(row)
+    return out
+
+
+def guaranteed_json(rows) -> dict:
+    """JSON object of :func:`guaranteed_margins` (``null`` for non-finite numbers).
+
+    Per model and loop: ``lower upper gap worst_parameters worst_frequency guarantee``
+    (disk size ``alpha``: ``lower`` guaranteed, ``upper`` attained) and the disk gain and
+    phase margins of both sides; per model the stability margin with the same keys.
+    """
+    def num(x):
+        return float(x) if x is not None and np.isfinite(x) else None
+
+    models = []
+    for r in rows:
+        loops = {}
+        for lp, res in r["loops"].items():
+            d = res.as_dict()
+            d.update({k: num(v) for k, v in res.details.items() if k != "skew"})
+            loops[lp] = d
+        models.append({"index": r["index"], "name": r["name"], "stability": r["stability"].as_dict(),
+                       "loops": loops})
+    return {"models": models}

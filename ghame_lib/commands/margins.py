@@ -16,6 +16,9 @@ def add_arguments(p):
     p.add_argument("--seed", type=int, default=0, help="seed of the samples and of the worst-case starts")
     p.add_argument("--workers", type=int, default=0,
                    help="processes for the worst-case searches (default 0: in this process)")
+    p.add_argument("--guaranteed", action="store_true",
+                   help="add guaranteed bounds (mixed mu with branch and bound) of the input, n_z and q "
+                        "disk margins and of the robust stability margin; JSON key 'guaranteed'")
 
 
 def _models(numbers):
@@ -56,6 +59,10 @@ def run(args) -> dict:
                       for lp in LOOPS}
     req = {lp: s[lp]["worst"] for lp in ("input", "n_z", "q")}
     out["requirement_2"] = bool(all(m.gain_margin_db >= 6.0 and m.phase_margin_deg >= 35.0 for m in req.values()))
+    if getattr(args, "guaranteed", False):
+        from ghame_lib.analysis import guaranteed_json, guaranteed_margins
+
+        out["guaranteed"] = guaranteed_json(guaranteed_margins(models, ctrl, indices=idx))
     return out
 
 
@@ -83,4 +90,13 @@ def _bench_worst():
     timed_worst_case(model_grid(), "thesis-grid")
 
 
-BENCH = {"margins_worst": _bench_worst}
+def _bench_guaranteed():
+    from ghame_lib.analysis import guaranteed_margins
+    from ghame_lib.designs import resolve_controller
+    from ghame_lib.grid import model_grid
+
+    for c in ("thesis-nominal", "thesis-grid", "ours-nominal", "ours-grid"):
+        guaranteed_margins(model_grid(), resolve_controller(c))
+
+
+BENCH = {"margins_worst": _bench_worst, "margins_guaranteed": _bench_guaranteed}
