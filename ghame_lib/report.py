@@ -552,8 +552,8 @@ def section_our_designs(ctx: Context) -> list:
     nom, grid = ctx.tuned("nominal"), ctx.tuned("grid")
     rows.append(compare("nominal design: largest gamma, worst case over the box (Eq. 29 max)",
                         max(TV.GAMMAS_NOMINAL.values()), nom["max_hard"], chapter=ch, section=s, rel_tol=0.01,
-                        reason="ours is certified as the worst case over the whole +-20 % box under our "
-                               "goal definitions, and lower; the thesis's 0.9968 is a nominal-model value "
+                        reason="ours is the worst case that multi-start local search finds over the whole +-20 % box "
+                               "under our goal definitions, and lower; the thesis's 0.9968 is a nominal-model value "
                                "(chapter 6)"))
     rows.append(compare("grid design: largest hard gamma, model 1 worst case (Eq. 30 max)",
                         max(TV.GAMMAS_GRID_HARD.values()), grid["max_hard"], chapter=ch, section=s, rel_tol=0.01,
@@ -563,13 +563,13 @@ def section_our_designs(ctx: Context) -> list:
                                   + ", ".join(grid["binding_hard"]) + ")")))
     rows.append(compare("grid design: largest soft gamma, models 2-11 worst case (Eq. 31 max)",
                         max(TV.GAMMAS_GRID_SOFT.values()), grid["max_soft"], chapter=ch, section=s,
-                        rel_tol=0.01, reason="a better local optimum under our goal definitions, certified "
-                                             "over the box"))
+                        rel_tol=0.01, reason="a better local optimum under our goal definitions, worst case "
+                                             "found by local search over the box"))
     for d, tune_res in (("nominal", nom), ("grid", grid)):
         rows.append(explained(f"{d} design controller (Eq. 28)", _ctrl_text(PUBLISHED_CONTROLLERS[f"thesis-{d}"]),
                               _ctrl_text(tune_res["controller"]), chapter=ch, section=s,
                               reason="a different local optimum of a nonconvex problem with our goal "
-                                     "definitions (KS_O, T_I, T_ref) and certified worst cases"))
+                                     "definitions (KS_O, T_I, T_ref) and worst cases searched over the box"))
     return rows
 
 
@@ -586,7 +586,7 @@ def _margin_reason(controller: str, loop: str, key: str) -> str:
         parts.append(f"Table 6's multiloop phase entry is not the phase margin of the balanced disk of its "
                      f"own gain entry ({dgm:.2f} dB belongs to {dpm:.1f} deg), unlike the single-loop pairs")
     if controller == "thesis-grid":
-        parts.append("the thesis's full-grid minima lie below our certified worst case over the box while "
+        parts.append("the thesis's full-grid minima lie below the worst case our local search finds over the box while "
                      "its nominal-point column fits our intervals, so the difference lies in the off-nominal "
                      "grid models, not in the loops; of the readings chapter 8 tests, only a pitch inertia "
                      "interpolated against the fuel fraction (model 1 unchanged) reproduces all four minima")
@@ -615,7 +615,7 @@ def section_margins(ctx: Context) -> list:
             w = m[lp]["worst"]
             rows.append(beyond(f"{c} worst-case DGM {_LOOP_LABEL[lp]} (box)", w["dgm_db"], chapter=ch,
                                section=s, unit="dB",
-                               reason=f"certified by optimisation over the whole +-20 % box (model "
+                               reason=f"found by multi-start local search over the whole +-20 % box (model "
                                       f"{m[lp]['worst_model']}); the thesis only sampled"))
         req = all(m[lp]["worst"]["dgm_db"] >= TV.REQUIREMENT_2["dgm_db"] and
                   m[lp]["worst"]["dpm_deg"] >= TV.REQUIREMENT_2["dpm_deg"] for lp in ("input", "n_z", "q"))
