@@ -898,7 +898,8 @@ def update_readme(path, rows) -> bool:
     old = path.read_text()
     new = replace_marked_block(old, markdown_table(rows))
     if new != old:
-        path.write_text(new)
+        from ghame_lib.outputs import atomic_write_text
+        atomic_write_text(path, new)  # an interrupted write leaves the old README
     return new != old
 
 

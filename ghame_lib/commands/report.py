@@ -21,14 +21,36 @@ def add_arguments(p):
     p.add_argument("--progress", action="store_true", help="progress bars on stderr")
 
 
+def check_readme(name) -> Path:
+    """Raise ``ValueError`` unless ``--readme FILE`` is a readable text file with one marked block
+    that can be rewritten in place."""
+    from ghame_lib import report
+    from ghame_lib.outputs import check_output_path
+
+    path = Path(name)
+    if not path.is_file():
+        raise ValueError(f"--readme {str(path)!r} does not exist or is not a file")
+    try:
+        text = path.read_text()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ValueError(f"--readme {str(path)!r} cannot be read as text ({exc})") from None
+    try:
+        report.marked_block(text)
+    except ValueError:
+        raise ValueError(f"--readme {str(path)!r} has no single {report.README_BEGIN} ... "
+                         f"{report.README_END} block to rewrite") from None
+    check_output_path(path, "--readme")
+    return path
+
+
 def run(args) -> dict:
     from ghame_lib import report
 
+    if args.readme:  # checked before the report is computed (minutes uncached)
+        check_readme(args.readme)
     res = report.build_report(args.sections, use_cache=not args.no_cache, progress=args.progress)
     if args.readme:
         path = Path(args.readme)
-        if not path.is_file():
-            raise FileNotFoundError(f"README file {str(path)!r} does not exist")
         res["readme"] = {"path": str(path), "changed": report.update_readme(path, res["rows"])}
     return res
 

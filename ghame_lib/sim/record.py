@@ -77,7 +77,8 @@ def write_rrd(path, result, labels=None, app_id: str = "ghame_nonlinear_sim",
     Parameters
     ----------
     path : str or Path
-        Output file.
+        Output file; written atomically (a temporary file in the same directory,
+        renamed over ``path`` when complete).
     result : SimResult
         A batch; its ``signals`` must hold every entry of :data:`SIGNALS`
         (SI units: rad, rad/s, m/s, m; ``n_z`` in g).
@@ -106,22 +107,30 @@ def write_rrd(path, result, labels=None, app_id: str = "ghame_nonlinear_sim",
     every = int(every)
     if every < 1:
         raise ValueError(f"every = {every} must be a positive integer")
-    rec = rr.RecordingStream(app_id)
-    rec.save(str(path))
-    time = rr.TimeColumn("time", duration=np.asarray(result.t, float)[::every])
-    for c in range(n):
-        thick = highlight is not None and c == highlight
-        for name, (src, factor, label) in SIGNALS.items():
-            ent = entity_path(c, name)
-            style = dict(names=f"{labels[c]}: {label}", widths=3.0 if thick else 1.0)
-            if thick:
-                style["colors"] = [220, 20, 20]
-            rec.log(ent, rr.SeriesLines(**style), static=True)
-            y = np.asarray(result.signals[src][c], float)[::every] * factor
-            rec.send_columns(ent, indexes=[time], columns=rr.Scalars.columns(scalars=y))
-    rec.send_blueprint(blueprint(n))
-    rec.flush()
-    rec.disconnect()
+    from ghame_lib.outputs import atomic_path, check_output_path
+
+    check_output_path(path, "recording")
+    # written to a temporary file in the same directory and renamed over ``path`` only when
+    # complete: an interrupted run leaves the previous recording untouched and no partial file
+    with atomic_path(path, suffix=".rrd") as tmp:
+        rec = rr.RecordingStream(app_id)
+        rec.save(str(tmp))
+        try:
+            time = rr.TimeColumn("time", duration=np.asarray(result.t, float)[::every])
+            for c in range(n):
+                thick = highlight is not None and c == highlight
+                for name, (src, factor, label) in SIGNALS.items():
+                    ent = entity_path(c, name)
+                    style = dict(names=f"{labels[c]}: {label}", widths=3.0 if thick else 1.0)
+                    if thick:
+                        style["colors"] = [220, 20, 20]
+                    rec.log(ent, rr.SeriesLines(**style), static=True)
+                    y = np.asarray(result.signals[src][c], float)[::every] * factor
+                    rec.send_columns(ent, indexes=[time], columns=rr.Scalars.columns(scalars=y))
+            rec.send_blueprint(blueprint(n))
+            rec.flush()
+        finally:
+            rec.disconnect()
     return path
 
 
