@@ -9,22 +9,73 @@ a cache entry is only written by the computation it caches.
 
 A lock file serialises concurrent computations of the same entry (two
 notebooks executed in parallel wait for one tuning instead of running it twice).
+
+Reliability (issue 11): the cache never costs a result.
+
+* An entry that cannot be read -- truncated, corrupt, written by another
+  version, not ours, of the wrong kind -- is a miss: one warning on stderr, the
+  result is recomputed and the entry replaced atomically (temporary file in
+  the same directory, ``os.replace``).
+* A cache that cannot be written (directory missing and not creatable,
+  read-only, ``$GHAME_CACHE_DIR`` naming a file) still returns the computed
+  result, with a one-line warning that it was not cached.  A read-only
+  directory that holds a valid entry is still read (the lock file is then
+  opened read-only, or no lock is taken).
+* Shared directories: the directory is created owner-only (``0o700``); lock,
+  key, entry and temporary files are opened with ``O_NOFOLLOW`` (and the
+  temporary and key files with ``O_EXCL``), so a planted symlink is never
+  followed.
+
+Format: HMAC-authenticated pickles.  An entry is ``MAGIC``, an HMAC-SHA256 tag
+and a pickle; the tag covers the entry's file name and the pickle, under a
+random 32-byte key stored in the directory (``.hmac-key``, created
+owner-only with ``O_EXCL``; a key file that is a link, not ours or readable by
+others is not trusted, and the cache is then not used).  Only bytes that carry
+a valid tag are unpickled, so a file planted by someone who cannot read the
+key never runs code on load.  We chose this over JSON/npz of plain numbers
+because the cached objects are not all plain numbers: the tuning entries are
+``TuneResult`` dataclasses of :mod:`ghame_lib.robust.tune` (goal reports,
+per-start records, numpy arrays), whose fields change with the tuner; a
+JSON schema of them would be a second description of those types to keep in
+step.  The report's and the benchmark suite's entries are JSON-able already
+and go through the same path.
 """
 
 from __future__ import annotations
 
 import fcntl
 import hashlib
+import hmac
 import json
 import os
 import pickle
 import re
+import secrets
+import stat
+import sys
 from functools import lru_cache
 from pathlib import Path
 
 PACKAGE_ROOT = Path(__file__).resolve().parent
 PRESENTATION = ("commands", "report.py", "cli.py", "__main__.py")
 """Parts of the package that only present results (CLI, report): left out of :func:`source_hash`."""
+
+MAGIC = b"GHAME-CACHE-2\n"
+"""First bytes of an entry file (format version 2: HMAC tag + pickle)."""
+KEY_FILE = ".hmac-key"
+"""Name of the per-directory HMAC key (32 random bytes, mode 0600)."""
+_TAG = 32  # bytes of an HMAC-SHA256 tag
+
+_NOFOLLOW = getattr(os, "O_NOFOLLOW", 0)
+_CLOEXEC = getattr(os, "O_CLOEXEC", 0)
+_warned: set = set()
+
+
+def warn(message: str) -> None:
+    """One line on stderr, once per message per process."""
+    if message not in _warned:
+        _warned.add(message)
+        print(f"warning: {message}", file=sys.stderr, flush=True)
 
 
 def cache_dir() -> Path:
@@ -57,8 +108,152 @@ def cache_key(name: str, inputs: dict) -> str:
     return hashlib.sha256(blob.encode()).hexdigest()[:20]
 
 
+# --- files, never through a symlink --------------------------------------------------
+
+def _read_regular(path: Path) -> bytes:
+    """The bytes of a regular file, refusing symlinks (``O_NOFOLLOW``) and other file types."""
+    fd = os.open(path, os.O_RDONLY | _NOFOLLOW | _CLOEXEC)
+    try:
+        if not stat.S_ISREG(os.fstat(fd).st_mode):
+            raise OSError(f"{path} is not a regular file")
+        chunks = []
+        while True:
+            b = os.read(fd, 1 << 20)
+            if not b:
+                return b"".join(chunks)
+            chunks.append(b)
+    finally:
+        os.close(fd)
+
+
+def _write_new(path: Path, data: bytes) -> None:
+    """Create ``path`` (which must not exist: ``O_EXCL``, no symlink) owner-only with ``data``."""
+    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL | _NOFOLLOW | _CLOEXEC, 0o600)
+    try:
+        view = memoryview(data)
+        while view:
+            view = view[os.write(fd, view):]
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def _tmp_name(folder: Path, final: str) -> Path:
+    return folder / f".{final}.{os.getpid()}.{secrets.token_hex(4)}.tmp"
+
+
+def _prepare_dir(folder: Path) -> Path:
+    """Create the cache directory owner-only if missing; raise ``OSError`` if it is not a directory."""
+    if not folder.is_dir():
+        folder.mkdir(mode=0o700, parents=True, exist_ok=True)
+    if not folder.is_dir():
+        raise NotADirectoryError(f"{folder} is not a directory")
+    return folder
+
+
+def _key(folder: Path, create: bool) -> bytes | None:
+    """The directory's HMAC key (created when ``create`` and missing); ``None`` if unavailable
+    or not trustworthy (a link, not a regular file, not ours, readable by others)."""
+    path = folder / KEY_FILE
+    for _ in range(2):
+        try:
+            fd = os.open(path, os.O_RDONLY | _NOFOLLOW | _CLOEXEC)
+        except FileNotFoundError:
+            if not create:
+                return None
+            tmp = _tmp_name(folder, KEY_FILE)
+            try:
+                _write_new(tmp, secrets.token_bytes(32))
+                try:
+                    os.link(tmp, path)  # atomic; fails if another process made the key first
+                except FileExistsError:
+                    pass
+            finally:
+                tmp.unlink(missing_ok=True)
+            continue
+        except OSError as exc:
+            warn(f"cache key {path} unusable ({exc.strerror or exc}); results are not cached")
+            return None
+        try:
+            st = os.fstat(fd)
+            if (not stat.S_ISREG(st.st_mode) or st.st_uid != os.getuid() or st.st_mode & 0o077):
+                warn(f"cache key {path} is not a private file of this user; results are not cached")
+                return None
+            key = os.read(fd, 64)
+        finally:
+            os.close(fd)
+        if len(key) != 32:
+            warn(f"cache key {path} is damaged; results are not cached")
+            return None
+        return key
+    return None
+
+
+def _tag(key: bytes, name: str, payload: bytes) -> bytes:
+    return hmac.new(key, name.encode() + b"\0" + payload, hashlib.sha256).digest()
+
+
+def _load(path: Path, key: bytes):
+    """``(True, value)`` for a valid entry, ``(False, None)`` for a missing or unusable one."""
+    try:
+        blob = _read_regular(path)
+    except FileNotFoundError:
+        return False, None
+    except OSError as exc:
+        warn(f"cache entry {path.name} unreadable ({exc.strerror or exc}); recomputing")
+        return False, None
+    n = len(MAGIC)
+    if not blob.startswith(MAGIC) or len(blob) < n + _TAG:
+        warn(f"cache entry {path.name} is not a valid entry of this version; recomputing")
+        return False, None
+    tag, payload = blob[n:n + _TAG], blob[n + _TAG:]
+    if not hmac.compare_digest(tag, _tag(key, path.name, payload)):
+        warn(f"cache entry {path.name} fails its authentication (corrupt or not written here); recomputing")
+        return False, None
+    try:
+        envelope = pickle.loads(payload)
+    except Exception as exc:  # noqa: BLE001 - any failure to load is a miss
+        warn(f"cache entry {path.name} cannot be loaded ({type(exc).__name__}: {exc}); recomputing")
+        return False, None
+    if not (isinstance(envelope, dict) and envelope.get("format") == 2 and envelope.get("entry") == path.name
+            and "value" in envelope):
+        warn(f"cache entry {path.name} holds a foreign object; recomputing")
+        return False, None
+    return True, envelope["value"]
+
+
+def _store(path: Path, key: bytes, value) -> None:
+    """Write an entry atomically: a temporary file in the same directory renamed over ``path``."""
+    payload = pickle.dumps({"format": 2, "entry": path.name, "value": value}, protocol=pickle.HIGHEST_PROTOCOL)
+    tmp = _tmp_name(path.parent, path.name)
+    try:
+        _write_new(tmp, MAGIC + _tag(key, path.name, payload) + payload)
+        os.replace(tmp, path)  # rename replaces a symlink at path, never writes through it
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+def _lock(lock_path: Path):
+    """A locked file descriptor: exclusive where the directory is writable, shared on an existing
+    lock file otherwise, ``None`` where neither can be opened (read-only directory, no lock file)."""
+    for flags, mode in ((os.O_RDWR | os.O_CREAT, fcntl.LOCK_EX), (os.O_RDONLY, fcntl.LOCK_SH)):
+        try:
+            fd = os.open(lock_path, flags | _NOFOLLOW | _CLOEXEC, 0o600)
+        except OSError:
+            continue
+        try:
+            if not stat.S_ISREG(os.fstat(fd).st_mode):
+                raise OSError("not a regular file")
+            fcntl.flock(fd, mode)
+        except OSError:
+            os.close(fd)
+            continue
+        return fd
+    return None
+
+
 def cached(name: str, inputs: dict, compute, use_cache: bool = True, prune: bool = False):
-    """``compute()``, stored as a pickle under :func:`cache_dir` and reused when valid.
+    """``compute()``, stored as an authenticated pickle under :func:`cache_dir` and reused when valid.
 
     Parameters
     ----------
@@ -77,31 +272,60 @@ def cached(name: str, inputs: dict, compute, use_cache: bool = True, prune: bool
     Returns
     -------
     (result, from_cache : bool)
+
+    Any failure to read an entry is a miss (recomputed, replaced); any failure to
+    write one only costs a warning on stderr -- the result is returned either way.
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> os.environ["GHAME_CACHE_DIR"] = tempfile.mkdtemp()
+    >>> cached("demo", {"x": 1}, lambda: 42), cached("demo", {"x": 1}, lambda: 0)
+    ((42, False), (42, True))
+    >>> del os.environ["GHAME_CACHE_DIR"]
     """
     if not use_cache:
         return compute(), False
     folder = cache_dir()
-    folder.mkdir(parents=True, exist_ok=True)
+    try:
+        _prepare_dir(folder)
+    except OSError as exc:
+        warn(f"cache directory {folder} cannot be used ({exc.strerror or exc}); the result is not cached")
+        return compute(), False
     path = folder / f"{name}-{cache_key(name, inputs)}.pkl"
-    with open(folder / f"{path.name}.lock", "w") as lock:
-        fcntl.flock(lock, fcntl.LOCK_EX)
-        try:
-            if path.is_file():
-                try:
-                    with open(path, "rb") as fh:
-                        return pickle.load(fh), True
-                except (pickle.UnpicklingError, EOFError, AttributeError, ImportError):
-                    path.unlink(missing_ok=True)  # stale or truncated entry: recompute
-            result = compute()
-            tmp = path.with_suffix(".tmp")
-            with open(tmp, "wb") as fh:
-                pickle.dump(result, fh)
-            tmp.replace(path)
-            if prune:
-                _prune(folder, name, path)
+    fd = _lock(folder / f"{path.name}.lock")
+    try:
+        key = _key(folder, create=True) if _dir_writable(folder) else _key(folder, create=False)
+        if key is not None:
+            hit, value = _load(path, key)
+            if hit:
+                return value, True
+        result = compute()
+        if key is None:
+            warn(f"cache directory {folder} holds no usable key; the result is not cached")
             return result, False
-        finally:
-            fcntl.flock(lock, fcntl.LOCK_UN)
+        try:
+            _store(path, key, result)
+        except OSError as exc:
+            warn(f"cache directory {folder} is not writable ({exc.strerror or exc}); the result is not cached")
+            return result, False
+        if prune:
+            _prune(folder, name, path)
+        return result, False
+    finally:
+        if fd is not None:
+            os.close(fd)  # releases the flock
+
+
+def _dir_writable(folder: Path) -> bool:
+    """Whether a file can be created in ``folder`` (tried, not guessed from mode bits: root ignores them)."""
+    probe = _tmp_name(folder, "probe")
+    try:
+        _write_new(probe, b"")
+    except OSError:
+        return False
+    probe.unlink(missing_ok=True)
+    return True
 
 
 def _prune(folder: Path, name: str, keep: Path) -> None:
@@ -109,4 +333,7 @@ def _prune(folder: Path, name: str, keep: Path) -> None:
     pattern = re.compile(re.escape(name) + r"-[0-9a-f]{20}\.pkl")
     for old in folder.glob(f"{name}-*.pkl"):
         if old != keep and pattern.fullmatch(old.name):
-            old.unlink(missing_ok=True)
+            try:
+                old.unlink(missing_ok=True)
+            except OSError:
+                pass
