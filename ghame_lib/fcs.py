@@ -59,6 +59,14 @@ PUBLISHED_CONTROLLERS = {
                     "Kff": 0.62306, "zff": 1.466, "pff": 0.9135},
 }
 
+CONTROLLER_MAX_ABS = 1e5
+"""Largest accepted magnitude of a controller value (the published ones are below 40); beyond it
+the closed-loop matrices lose all precision (Kq = 1e6, Ki = 1e308 gave NaN or singular systems)."""
+
+ACCEPTED_NAMES = ("thesis-nominal", "thesis-grid", "ours-nominal", "ours-grid")
+"""Every controller name the CLI accepts (besides a JSON file); ``ours-*`` are resolved in
+:func:`ghame_lib.designs.resolve_controller`."""
+
 ANALYSIS_INPUTS = ("r", "d_i", "d_o")
 """Exogenous analysis inputs of :func:`closed_loop`."""
 ANALYSIS_OUTPUTS = ("y", "u", "n_z", "q", "e", "delta_e", "delta_e_cmd")
@@ -70,7 +78,9 @@ ANALYSIS_OUTPUTS = ("y", "u", "n_z", "q", "e", "delta_e", "delta_e_cmd")
 def validate_controller(ctrl: dict) -> dict:
     """Check a controller dict and return a clean copy with float values.
 
-    Raises ``ValueError`` naming the missing/extra/non-finite key.
+    Raises ``ValueError`` naming the missing/extra/non-finite/out-of-range key, ``TypeError``
+    naming a value that is not a number (``true``, ``"-34.4"``).  Values must lie within
+    ``+-CONTROLLER_MAX_ABS``.
     """
     if not isinstance(ctrl, dict):
         raise ValueError(f"a controller must be a dict with keys {list(CONTROLLER_KEYS)}, got {type(ctrl).__name__}")
@@ -81,12 +91,16 @@ def validate_controller(ctrl: dict) -> dict:
                          f"missing {missing}, unexpected {extra}")
     out = {}
     for k in CONTROLLER_KEYS:
-        try:
-            v = float(ctrl[k])
-        except (TypeError, ValueError):
-            raise ValueError(f"controller value {k} = {ctrl[k]!r} is not a number") from None
+        raw = ctrl[k]
+        # a number, not something that converts to one: true -> 1.0 and "-34.4" are refused
+        if isinstance(raw, (bool, np.bool_)) or not isinstance(raw, (int, float, np.integer, np.floating)):
+            raise TypeError(f"controller value {k} = {raw!r} is not a number (got {type(raw).__name__})")
+        v = float(raw)
         if not math.isfinite(v):
             raise ValueError(f"controller value {k} = {v} is not finite")
+        if abs(v) > CONTROLLER_MAX_ABS:
+            raise ValueError(f"controller value {k} = {v:g} is outside [-{CONTROLLER_MAX_ABS:g}, "
+                             f"{CONTROLLER_MAX_ABS:g}] (the published values are below 40 in magnitude)")
         out[k] = v
     return out
 
@@ -106,25 +120,34 @@ def load_controller(spec) -> dict:
         return validate_controller(spec)
     if isinstance(spec, str) and spec in PUBLISHED_CONTROLLERS:
         return dict(PUBLISHED_CONTROLLERS[spec])
+    if not isinstance(spec, (str, Path)):
+        raise TypeError(f"a controller is a name, a JSON file or a dict, got {type(spec).__name__}")
     path = Path(spec)
     if not path.is_file():
-        raise ValueError(f"controller {str(spec)!r} is neither a published controller "
-                         f"{sorted(PUBLISHED_CONTROLLERS)} nor an existing JSON file")
+        raise ValueError(f"controller {str(spec)!r} is none of {', '.join(ACCEPTED_NAMES)} "
+                         f"and not an existing JSON file")
     try:
-        data = json.loads(path.read_text())
+        data = json.loads(path.read_bytes().decode("utf-8"))
+    except UnicodeDecodeError:
+        raise ValueError(f"controller file {str(path)!r} is not a text (UTF-8 JSON) file") from None
     except json.JSONDecodeError as exc:
         raise ValueError(f"controller file {str(path)!r} is not valid JSON: {exc}") from None
+    except OSError as exc:
+        raise ValueError(f"controller file {str(path)!r} cannot be read: {exc.strerror or exc}") from None
     if isinstance(data, dict) and "controller" in data and isinstance(data["controller"], dict):
         data = data["controller"]
     try:
         return validate_controller(data)
-    except ValueError as exc:
+    except (TypeError, ValueError) as exc:
         raise ValueError(f"controller file {str(path)!r}: {exc}") from None
 
 
 def save_controller(ctrl: dict, path) -> None:
     """Write a controller dict as the JSON object ``{"controller": {...}}``."""
-    Path(path).write_text(json.dumps({"controller": validate_controller(ctrl)}, indent=2) + "\n")
+    from ghame_lib.outputs import atomic_write_text
+
+    # atomic: an interrupted or failing write leaves the previous file untouched
+    atomic_write_text(path, json.dumps({"controller": validate_controller(ctrl)}, indent=2) + "\n")
 
 
 # --- LTI blocks ----------------------------------------------------------------

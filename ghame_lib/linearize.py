@@ -216,8 +216,23 @@ def _ss(A, B, C, D, model, name=None):
                  name=name or f"G_{model.replace('-', '_')}")
 
 
+def _check_percent(percent, allow_sign_change: bool = False) -> float:
+    """``percent`` as a float, or ``ValueError``/``TypeError`` naming it and its allowed range."""
+    if isinstance(percent, bool) or not isinstance(percent, (int, float, np.integer, np.floating)):
+        raise TypeError(f"percent = {percent!r} is not a number")
+    p = float(percent)
+    hi = "inf" if allow_sign_change else "100"
+    if not np.isfinite(p) or not p > 0:
+        raise ValueError(f"percent = {p:g} must be finite and in (0, {hi}) %: an uncertain "
+                         "coefficient needs a non-empty, bounded range")
+    if p >= 100 and not allow_sign_change:
+        raise ValueError(f"percent = {p:g} must be below 100 %: at 100 % or more the coefficient "
+                         "reaches or crosses zero (pass allow_sign_change=True to accept that)")
+    return p
+
+
 def linearize(trim_point, model: str = "short-period", uncertain=None, percent: float = 20.0,
-              name: str | None = None, check: bool = True):
+              name: str | None = None, check: bool = True, allow_sign_change: bool = False):
     """Linear model of the airframe at a trim point.
 
     Parameters
@@ -228,10 +243,15 @@ def linearize(trim_point, model: str = "short-period", uncertain=None, percent: 
         Partial coefficients (:data:`ghame_lib.aero.MULTIPLIER_NAMES`) to make
         uncertain by +-``percent`` % (thesis: ``["cm1", "cmde", "cmq"]``, 20 %).
     percent : float
+        Half-width of the range in percent of the nominal value: finite, ``> 0`` and (unless
+        ``allow_sign_change``) ``< 100`` -- at 100 % or more the coefficient's range reaches or
+        crosses zero.
     name : str, optional
         System name (e.g. the grid code name ``G_sp_05_75_50``).
     check : bool
         Verify the affine parameter dependence at a random point and a vertex.
+    allow_sign_change : bool
+        Accept ``percent >= 100`` (ranges in which a coefficient reaches zero or changes sign).
 
     Returns
     -------
@@ -248,6 +268,11 @@ def linearize(trim_point, model: str = "short-period", uncertain=None, percent: 
     """
     tp = trim_point
     _model_spec(model)
+    if isinstance(uncertain, str):
+        raise TypeError(f"uncertain = {uncertain!r} must be a list of coefficient names "
+                        f"(e.g. [{uncertain!r}]), not a string")
+    if uncertain is not None:
+        _check_percent(percent, allow_sign_change)
     if not uncertain:
         A, B, C, D = jacobians(tp.x, tp.u, tp.params)
         return _ss(*_select(A, B, C, D, model), model, name)

@@ -270,6 +270,9 @@ def solve_trim(spec: TrimSpec, tol: float = DEFAULT_TOLERANCE) -> TrimPoint:
     Raises ``RuntimeError`` naming the residual when the solver cannot bring the
     scaled steady-state derivatives below ``tol``.
     """
+    if isinstance(tol, bool) or not isinstance(tol, (int, float, np.floating, np.integer)) \
+            or not np.isfinite(tol) or not tol > 0:
+        raise ValueError(f"tol = {tol!r} must be a positive finite number (default {DEFAULT_TOLERANCE:g})")
     specs = spec.states + spec.inputs
     nx = len(spec.states)
     z0 = np.array([s.value for s in specs], float)
@@ -331,7 +334,8 @@ def solve_trim(spec: TrimSpec, tol: float = DEFAULT_TOLERANCE) -> TrimPoint:
     if not residual <= tol:
         raise RuntimeError(
             f"trim did not converge: scaled residual {residual:.3g} > {tol:g} "
-            f"({spec.description or 'custom spec'} {spec.flight_point}); solver: {sol.message}"
+            f"({spec.description or 'custom spec'} {spec.flight_point}); {_likely_reason(specs, free, z)}; "
+            f"solver: {sol.message}"
         )
     fp = spec.flight_point
     mach = float(fp.get("mach", y[dynamics.IY["mach"]]))
@@ -341,6 +345,31 @@ def solve_trim(spec: TrimSpec, tol: float = DEFAULT_TOLERANCE) -> TrimPoint:
     throttle = propulsion.throttle_for_thrust(u[0], y[dynamics.IY["mach"]], x[IX["alpha"]], rho, a,
                                               params.multipliers)
     return TrimPoint(mach, altitude, fuel, x, u, throttle, residual, params, xdot, y, int(sol.nfev))
+
+
+def _likely_reason(specs, free, z) -> str:
+    """Which free trim variables ended at a bound (the likely reason a trim fails)."""
+    hits = []
+    for s, fr, v in zip(specs, free, z):
+        if not fr:
+            continue
+        span = max(1.0, abs(s.max - s.min) if np.isfinite(s.max - s.min) else 1.0)
+        for bound, word in ((s.min, "lower"), (s.max, "upper")):
+            if np.isfinite(bound) and abs(v - bound) <= 1e-6 * span:
+                angle = s.name in ("theta", "psi", "alpha", "beta", "phi") or s.name.startswith("delta")
+                shown = f"{np.rad2deg(bound):g} deg" if angle else f"{bound:g}"
+                hits.append(f"{s.name} at its {word} bound {shown}")
+    if not hits:
+        names = [s.name for s in specs]
+        V, h = float(z[names.index("V")]), -float(z[names.index("z")])
+        try:
+            qbar = 0.5 * float(density_and_sound_speed(h)[0]) * V * V
+            where = f" at dynamic pressure {qbar / 1e3:.4g} kPa: the point may lie outside the flyable envelope"
+        except (ValueError, IndexError):
+            where = ""
+        return f"likely reason: no steady solution near the initial guess (no variable at a bound){where}"
+    return ("likely reason: the trim needs more than the allowed range of "
+            + ", ".join(hits) + " (e.g. the elevator or angle of attack needed exceeds its range)")
 
 
 def trim_level_flight(mach, altitude_m, fuel_fraction, multipliers=None, tol: float = DEFAULT_TOLERANCE) -> TrimPoint:

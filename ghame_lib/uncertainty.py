@@ -47,10 +47,14 @@ class UReal:
     def __post_init__(self):
         if (self.percent is None) == (self.range is None):
             raise ValueError(f"UReal {self.name!r}: give exactly one of percent= or range=")
-        if self.percent is not None and not self.percent >= 0:
-            raise ValueError(f"UReal {self.name!r}: percent = {self.percent} must be >= 0")
+        if self.percent is not None and not (np.isfinite(self.percent) and self.percent >= 0):
+            raise ValueError(f"UReal {self.name!r}: percent = {self.percent} must be finite and >= 0")
+        if not np.isfinite(self.nominal):
+            raise ValueError(f"UReal {self.name!r}: nominal = {self.nominal} must be finite")
         if self.range is not None:
             lo, hi = self.range
+            if not (np.isfinite(lo) and np.isfinite(hi)):
+                raise ValueError(f"UReal {self.name!r}: range ({lo:g}, {hi:g}) must be finite")
             if not lo <= self.nominal <= hi:
                 raise ValueError(
                     f"UReal {self.name!r}: range ({lo:g}, {hi:g}) must contain nominal {self.nominal:g}"
@@ -243,9 +247,8 @@ class UncertainSS:
 
     def vertex_deltas(self) -> np.ndarray:
         """All ``2**p`` corners of the box, shape ``(2**p, p)``."""
-        return np.array(list(itertools.product((-1.0, 1.0), repeat=self.n_parameters))).reshape(
-            -1, self.n_parameters
-        )
+        p = self.n_parameters
+        return np.array(list(itertools.product((-1.0, 1.0), repeat=p)), float).reshape(2**p, p)
 
     def vertices(self) -> list[ct.StateSpace]:
         """The models at all corners of the box."""

@@ -29,7 +29,7 @@ def test_published_controllers_and_loading(tmp_path):
     bad.write_text(json.dumps({"Ki": 1.0}))
     with pytest.raises(ValueError, match="missing"):
         fcs.load_controller(str(bad))
-    with pytest.raises(ValueError, match="neither a published controller"):
+    with pytest.raises(ValueError, match="none of thesis-nominal, thesis-grid, ours-nominal, ours-grid"):
         fcs.load_controller("no-such-controller")
     with pytest.raises(ValueError, match="not finite"):
         fcs.load_controller({**c, "Kq": float("nan")})
