@@ -19,7 +19,7 @@ from __future__ import annotations
 import statistics
 import time
 
-from ghame_lib.cli import command_modules
+from ghame_lib.cli import LIMITS, bounded_int, command_modules
 
 HELP = "time the headline computations (trim, linearise, tune, margins, sweeps), or run a benchmark suite"
 
@@ -28,7 +28,7 @@ SUITES = ("compleib", "matlab")
 
 def add_arguments(p):
     p.add_argument("--only", nargs="*", default=None, help="benchmark keys to run (default: all)")
-    p.add_argument("--repeat", type=int, default=1,
+    p.add_argument("--repeat", type=bounded_int("repeat"), default=1,
                    help="run every entry N times and report the medians (default 1)")
     p.add_argument("--suite", choices=SUITES, default=None,
                    help="instead of the timings, run a benchmark suite of the tuner: 'compleib' "
@@ -41,9 +41,10 @@ def add_arguments(p):
                    help="with --suite compleib: only the problems with published values")
     p.add_argument("--full", action="store_true",
                    help="with --suite matlab: include the examples that take longer than a minute")
-    p.add_argument("--starts", type=int, default=5, help="with --suite: starts per problem (default 5)")
-    p.add_argument("--seed", type=int, default=0, help="with --suite: seed (default 0)")
-    p.add_argument("--workers", type=int, default=1,
+    p.add_argument("--starts", type=bounded_int("starts"), default=5,
+                   help="with --suite: starts per problem (default 5; 1 to %d)" % LIMITS["starts"][1])
+    p.add_argument("--seed", type=bounded_int("seed"), default=0, help="with --suite: seed (default 0; 0 to 2**32 - 1)")
+    p.add_argument("--workers", type=bounded_int("workers", lo=1), default=1,
                    help="with --suite compleib: problems run in this many processes (default 1)")
     p.add_argument("--timeout", type=float, default=None,
                    help="with --suite: seconds per problem, after which it is reported as 'timeout'")

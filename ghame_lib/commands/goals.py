@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import time
 
+from ghame_lib.cli import bounded_int
+
 HELP = "evaluate a controller on the Table 5 tuning goals (nominal and worst case over the +-20 % box)"
 
 
@@ -12,7 +14,17 @@ def add_arguments(p):
                    help="goal set: Table 5 nominal column, or hard (model 1) + soft (models 2-11)")
     p.add_argument("--controller", default="thesis-nominal",
                    help="thesis-nominal, thesis-grid (Eq. 28), ours-nominal, ours-grid (our tuned designs) or a JSON file written by `tune --out`")
-    p.add_argument("--seed", type=int, default=0, help="seed of the worst-case screening samples")
+    p.add_argument("--seed", type=bounded_int("seed"), default=0,
+                   help="seed of the worst-case screening samples (0 to 2**32 - 1)")
+
+
+NULLS = {
+    "gamma_nominal/gamma_worst": "not finite: the controller does not stabilise that model (infinite gain)",
+    "max_hard/max_soft": "no goal of that role, or not finite (a destabilised model)",
+    "peak_frequency": "no finite peak (the gain is unbounded or flat)",
+    "worst_abscissa": "not finite",
+}
+"""What ``null`` means in ``goals --json`` (and the goal entries of ``tune --json``)."""
 
 
 def _num(v):

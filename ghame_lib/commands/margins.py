@@ -3,6 +3,7 @@
 import time
 
 from ghame_lib.analysis import LOOPS, margin_table, margins_json, summary
+from ghame_lib.cli import LIMITS, bounded_int, worker_pool
 
 HELP = "disk margins at the input, n_z, q and multiloop: nominal, sampled minimum and worst case per grid model"
 
@@ -12,10 +13,21 @@ def add_arguments(p):
                    help="thesis-nominal, thesis-grid (thesis Eq. 28), ours-nominal, ours-grid (our tuned designs, cached) or a controller JSON file (default thesis-grid)")
     p.add_argument("--models", type=int, nargs="*", default=None,
                    help="grid model numbers 1..11 (thesis Table 4; default: all)")
-    p.add_argument("--samples", type=int, default=20, help="random samples per model (default 20, as the thesis)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the samples and of the worst-case starts")
-    p.add_argument("--workers", type=int, default=0,
-                   help="processes for the worst-case searches (default 0: in this process)")
+    p.add_argument("--samples", type=bounded_int("samples"), default=20,
+                   help="random samples per model (default 20, as the thesis; 1 to %d)" % LIMITS["samples"][1])
+    p.add_argument("--seed", type=bounded_int("seed"), default=0,
+                   help="seed of the samples and of the worst-case starts (0 to 2**32 - 1)")
+    p.add_argument("--workers", type=bounded_int("workers"), default=0,
+                   help="processes for the worst-case searches (default 0: in this process; at most %d)"
+                        % LIMITS["workers"][1])
+
+
+NULLS = {
+    "dgm_db": "infinite disk gain margin (no finite gain destabilises the loop)",
+    "frequency_rps": "no critical frequency: the loop is unstable (margins 0) or has infinite margin",
+    "alpha": "infinite disk size",
+}
+"""What ``null`` means in ``margins --json``."""
 
 
 def _models(numbers):
@@ -26,28 +38,24 @@ def _models(numbers):
         return grid, list(range(len(grid)))
     bad = [n for n in numbers if not 1 <= n <= len(grid)]
     if bad:
-        raise ValueError(f"model numbers {bad} outside 1..{len(grid)} (thesis Table 4)")
+        raise ValueError(f"--models: model numbers {bad} outside 1..{len(grid)} (thesis Table 4)")
+    repeated = sorted({n for n in numbers if numbers.count(n) > 1})
+    if repeated:
+        raise ValueError(f"--models: model numbers {repeated} given more than once")
     return [grid[n - 1] for n in numbers], [n - 1 for n in numbers]
 
 
 def run(args) -> dict:
     from ghame_lib.designs import resolve_controller
 
-    ctrl = resolve_controller(args.controller)
     if args.samples < 1:
         raise ValueError(f"--samples {args.samples} must be >= 1")
     models, idx = _models(args.models)
+    ctrl = resolve_controller(args.controller)
     t0 = time.perf_counter()
-    executor = None
-    if args.workers and args.workers > 0:
-        from concurrent.futures import ProcessPoolExecutor
-        executor = ProcessPoolExecutor(args.workers)
-    try:
+    with worker_pool(args.workers) as executor:
         table = margin_table(models, ctrl, n_samples=args.samples, seed=args.seed, executor=executor,
                              progress=False, indices=idx)
-    finally:
-        if executor is not None:
-            executor.shutdown()
     out = margins_json(table, time.perf_counter() - t0)
     s = summary(table)
     out["controller"] = ctrl

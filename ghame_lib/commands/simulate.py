@@ -6,6 +6,8 @@ import math
 
 import numpy as np
 
+from ghame_lib.cli import LIMITS, bounded_int
+
 HELP = "nonlinear simulation of the FCS over the 65-case sweep (tracking or disturbance scenario)"
 
 
@@ -16,9 +18,11 @@ def add_arguments(p):
                    help="reference tracking (Fig. 20) or disturbance rejection (Fig. 21)")
     p.add_argument("--step-g", type=float, default=None, metavar="G",
                    help="size of the reachable tracking steps [g] (default 0.1; tracking scenario only)")
-    p.add_argument("--rrd", default=None, metavar="FILE", help="write the batch to a rerun recording")
-    p.add_argument("--rrd-every", type=int, default=1, metavar="N",
-                   help="log every N-th sample to the recording (default 1: all, 100 Hz)")
+    p.add_argument("--rrd", default=None, metavar="FILE",
+                   help="write the batch to a rerun recording (checked before simulating; written atomically)")
+    p.add_argument("--rrd-every", type=bounded_int("rrd-every"), default=1, metavar="N",
+                   help="log every N-th sample to the recording (default 1: all, 100 Hz; at most %d)"
+                        % LIMITS["rrd-every"][1])
     p.add_argument("--duration-s", type=float, default=None,
                    help="fly only the first seconds of the scenario (default: all of it, 70 s)")
     p.add_argument("--cases", default="sweep", choices=["sweep", "nominal"],
@@ -26,6 +30,15 @@ def add_arguments(p):
     p.add_argument("--dt", type=float, default=None, help="integration step [s] (default 0.01)")
     p.add_argument("--method", default=None, choices=["heun", "rk4"], help="integration method (default heun)")
     p.add_argument("--progress", action="store_true", help="show progress bars on stderr")
+
+
+NULLS = {
+    "settle_s": "the error is not inside the band at the end of the segment (not settled)",
+    "worst_settle_s": "some reachable event did not settle",
+    "max_rate_deg_s": "no finite rate (the case diverged at once)",
+    "final_error_g": "not finite (the case diverged)",
+}
+"""What ``null`` means in ``simulate --json``."""
 
 
 def _clean(obj):
@@ -45,6 +58,9 @@ def run(args) -> dict:
     from ghame_lib.sim import sweep
     from ghame_lib.sim.record import write_rrd
 
+    if args.rrd:
+        from ghame_lib.outputs import check_output_path
+        check_output_path(args.rrd, "--rrd")
     ctrl = resolve_controller(args.controller)
     dt = sweep.DEFAULT_DT if args.dt is None else float(args.dt)
     method = sweep.DEFAULT_METHOD if args.method is None else args.method
@@ -92,7 +108,14 @@ def run(args) -> dict:
 
 
 def aggregate(summary) -> dict:
-    """Sweep-level figures: worst settling times, saturations, rates."""
+    """Sweep-level figures: worst settling times, saturations, rates, failures.
+
+    ``cases_failed`` counts the cases with any failure (:data:`ghame_lib.sim.sweep.FAILURE_KINDS`:
+    diverged, non-finite, rate limit reached, an event not settled); ``cases_diverged``,
+    ``cases_non_finite``, ``cases_rate_limit`` and ``cases_not_settled`` count each kind.
+    """
+    from ghame_lib.sim.sweep import FAILURE_KINDS
+
     reach = [s for row in summary for s in row["segments"] if s["reachable"]]
     settle = [s["settle_s"] for s in reach]
     return {
@@ -101,6 +124,8 @@ def aggregate(summary) -> dict:
         "worst_settle_s": None if any(v is None for v in settle) else max(settle, default=0.0),
         "cases_saturated": sum(bool(r["saturated"]) for r in summary),
         "cases_failed": sum(r["failed"] is not None for r in summary),
+        **{f"cases_{k.replace('-', '_')}": sum(k in r.get("failure_kinds", ()) for r in summary)
+           for k in FAILURE_KINDS},
         "max_rate_deg_s": max(r["max_rate_deg_s"] for r in summary),
     }
 
@@ -112,7 +137,9 @@ def format_text(result: dict) -> str:
         f"dt {result['dt_s']:g} s ({result['method']}), {result['elapsed_s']:.2f} s wall "
         f"(trim {result['trim_s']:.2f} s), {result['throughput_case_s_per_s']:.0f} simulated s per s",
         f"reachable events settled within 10 s: {a['segments_within_window']}/{a['segments']}; "
-        f"cases with saturated command: {a['cases_saturated']}; failed: {a['cases_failed']}; "
+        f"cases with saturated command: {a['cases_saturated']}; failed: {a['cases_failed']} "
+        f"(diverged {a['cases_diverged']}, non-finite {a['cases_non_finite']}, rate limit "
+        f"{a['cases_rate_limit']}, not settled {a['cases_not_settled']}); "
         f"max elevon rate {a['max_rate_deg_s']:.1f} deg/s",
     ]
     for row in result["summary"]:

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 
+from ghame_lib.cli import LIMITS, bounded_int, worker_pool
+from ghame_lib.commands.goals import NULLS as GOAL_NULLS
 from ghame_lib.commands.goals import _num, summarise
 
 HELP = "tune the C_i, C_q, C_ff controller for the nominal or the full-grid design of Table 5"
@@ -11,10 +13,15 @@ HELP = "tune the C_i, C_q, C_ff controller for the nominal or the full-grid desi
 
 def add_arguments(p):
     p.add_argument("--design", choices=["nominal", "grid"], default="nominal")
-    p.add_argument("--starts", type=int, default=20, help="number of starts (first from the initial values)")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--workers", type=int, default=0, help="processes for the starts (0: this process)")
-    p.add_argument("--out", default=None, help="write the tuned controller to this JSON file")
+    p.add_argument("--starts", type=bounded_int("starts"), default=20,
+                   help="number of starts (first from the initial values; 1 to %d)" % LIMITS["starts"][1])
+    p.add_argument("--seed", type=bounded_int("seed"), default=0,
+                   help="seed of the random starts (0 to 2**32 - 1)")
+    p.add_argument("--workers", type=bounded_int("workers"), default=0,
+                   help="processes for the starts (0: this process; at most %d)" % LIMITS["workers"][1])
+    p.add_argument("--out", default=None,
+                   help="write the tuned controller to this JSON file (checked before tuning; written "
+                        "atomically)")
     p.add_argument("--progress", action="store_true", help="show a progress bar on stderr")
 
 
@@ -28,14 +35,20 @@ def tune_design(name: str, starts: int = 20, seed: int = 0, executor=None, progr
     return d, res, fcs.controller_from_values(res.params)
 
 
+NULLS = dict(GOAL_NULLS, max_hard="no hard goal (or no start produced a finite value)",
+             max_soft="no soft goal in the design", hard="the start produced no finite value",
+             soft="the start has no soft goal or no finite value")
+"""What ``null`` means in ``tune --json``."""
+
+
 def run(args) -> dict:
     from ghame_lib import fcs
-    ex = cf.ProcessPoolExecutor(args.workers) if args.workers > 0 else None
-    try:
+    from ghame_lib.outputs import check_output_path
+
+    if args.out:
+        check_output_path(args.out, "--out")
+    with worker_pool(args.workers) as ex:
         d, res, ctrl = tune_design(args.design, args.starts, args.seed, ex, args.progress)
-    finally:
-        if ex is not None:
-            ex.shutdown()
     if args.out:
         fcs.save_controller(ctrl, args.out)
     return {"design": args.design, "controller": ctrl, "goals": summarise(res.reports, d.goals),

@@ -506,6 +506,39 @@ def _settle_time(t, err, tol):
     return float(t[0]) if out.size == 0 else float(t[min(out[-1] + 1, t.size - 1)])
 
 
+FAILURE_KINDS = ("diverged", "non-finite", "rate-limit", "not-settled")
+"""What makes a case *failed* in a sweep summary (any of them):
+
+* ``diverged``: the simulation stopped the case (it left the model data: alpha, Mach or altitude
+  outside the tables);
+* ``non-finite``: a state or output became NaN/inf (also stops the case);
+* ``rate-limit``: the elevon rate reached the actuator's rate limit
+  (:data:`ghame_lib.vehicle.ACTUATOR_MAX_RATE`; the actuator clips the rate, so reaching it means
+  the demanded rate exceeded it);
+* ``not-settled``: some reachable event did not settle into its band by the end of its segment
+  (a limit cycle or a lasting offset); a last segment that a shortened run cuts before the
+  settling window has elapsed is not judged."""
+
+RATE_LIMIT_FRACTION = 0.999
+"""A rate of at least this fraction of the actuator's limit counts as reaching it."""
+
+
+def failure_kinds(row: dict, failure=None) -> list[str]:
+    """The :data:`FAILURE_KINDS` of one summary row (``failure``: the simulator's record, if any)."""
+    from ghame_lib.vehicle import ACTUATOR_MAX_RATE
+
+    kinds = []
+    if failure is not None:
+        kinds.append("non-finite" if "non-finite" in failure.reason else "diverged")
+    rate = row["max_rate_deg_s"]
+    if rate == rate and rate >= RATE_LIMIT_FRACTION * float(np.rad2deg(ACTUATOR_MAX_RATE)):
+        kinds.append("rate-limit")
+    if failure is None and any(s["reachable"] and s.get("judged", True) and s["settle_s"] is None
+                               for s in row["segments"]):
+        kinds.append("not-settled")
+    return kinds
+
+
 def summarize(res: SimResult, batch: TrimmedBatch, scenario: Scenario,
               track_tol_g: float = 0.005, recover_tol_g: float = 0.01, window_s: float = 10.0) -> list[dict]:
     """Per-case results of a scenario.
@@ -516,7 +549,9 @@ def summarize(res: SimResult, batch: TrimmedBatch, scenario: Scenario,
     to the end of the segment (``None`` if it is not inside at the end),
     whether that happened within ``window_s``, the error at the end of the
     segment and whether the elevator command sat at its limit.  Also the
-    largest actuator rate and deflection, and the failure (if any).
+    largest actuator rate and deflection, and the failure (if any): ``failed`` is ``None`` or
+    ``{time_s, reason, kinds}`` and ``failure_kinds`` lists the :data:`FAILURE_KINDS` that apply
+    (diverged, non-finite, rate limit reached, an event not settled).
     """
     t = res.t
     sig = res.signals
@@ -537,6 +572,8 @@ def summarize(res: SimResult, batch: TrimmedBatch, scenario: Scenario,
                 "within_window": settle is not None and settle <= window_s + 1e-9,
                 "final_error_g": float(err[m][-1]),
                 "saturated": bool(np.any(sig["saturated"][i][m])),
+                # a last segment cut short of the window (a shortened run) is not judged as unsettled
+                "judged": (not last) or (t1 - t0 >= window_s - 1e-9),
             })
         rate = np.abs(np.rad2deg(sig["delta_e_rate"][i]))
         row = {
@@ -549,7 +586,14 @@ def summarize(res: SimResult, batch: TrimmedBatch, scenario: Scenario,
             "saturated": bool(np.any(sig["saturated"][i])),
             "max_rate_deg_s": float(np.nanmax(rate)) if np.any(np.isfinite(rate)) else float("nan"),
             "max_abs_deflection_deg": float(np.nanmax(np.abs(np.rad2deg(sig["delta_e_actuator"][i])))),
-            "failed": None if i not in fail else {"time_s": fail[i].time_s, "reason": fail[i].reason},
         }
+        kinds = failure_kinds(row, fail.get(i))
+        row["failure_kinds"] = kinds
+        if i in fail:
+            row["failed"] = {"time_s": fail[i].time_s, "reason": fail[i].reason, "kinds": kinds}
+        elif kinds:
+            row["failed"] = {"time_s": None, "reason": ", ".join(kinds), "kinds": kinds}
+        else:
+            row["failed"] = None
         out.append(row)
     return out
