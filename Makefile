@@ -1,13 +1,26 @@
 # The two commands of the book: `make book` and `make test`.
-PYTHON ?= python3.11
+#
+# The interpreter: PYTHON=... if given, else the newest of python3.13, python3.12, python3.11 on
+# the PATH that really runs (a pyenv shim for a version that is not selected does not) and is
+# one of those versions.  `make python` prints the choice.
+SUPPORTED := python3.13 python3.12 python3.11
+ifeq ($(origin PYTHON),undefined)
+PYTHON := $(shell for p in $(SUPPORTED); do \
+	  if $$p -c 'import sys; sys.exit(not (3, 11) <= sys.version_info[:2] <= (3, 13))' >/dev/null 2>&1; then \
+	    echo $$p; break; fi; done)
+endif
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: book test clean
+.PHONY: book test clean python
+
+python:
+	@test -n "$(PYTHON)" || { echo "no supported Python found: install python3.13, python3.12 or python3.11 (or set PYTHON=/path/to/python3.x)"; exit 1; }
+	@$(PYTHON) -c 'import sys; print(sys.executable, "%d.%d.%d" % sys.version_info[:3])' 2>/dev/null || { echo "$(PYTHON) does not run: install python3.13, python3.12 or python3.11 (or set PYTHON=/path/to/python3.x)"; exit 1; }
 
 $(BIN)/python:
-	@command -v $(PYTHON) >/dev/null 2>&1 || { echo "$(PYTHON) not found: set PYTHON=/path/to/python3.11"; exit 1; }
+	@$(MAKE) --no-print-directory -s python PYTHON="$(PYTHON)" >/dev/null || { $(MAKE) --no-print-directory -s python PYTHON="$(PYTHON)"; exit 1; }
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 

@@ -43,6 +43,7 @@ and go through the same path.
 
 from __future__ import annotations
 
+import errno
 import fcntl
 import hashlib
 import hmac
@@ -57,7 +58,7 @@ from functools import lru_cache
 from pathlib import Path
 
 PACKAGE_ROOT = Path(__file__).resolve().parent
-PRESENTATION = ("commands", "report.py", "cli.py", "__main__.py")
+PRESENTATION = ("commands", "report.py", "cli.py", "__main__.py", "reliability.py")
 """Parts of the package that only present results (CLI, report): left out of :func:`source_hash`."""
 
 MAGIC = b"GHAME-CACHE-2\n"
@@ -144,10 +145,10 @@ def _tmp_name(folder: Path, final: str) -> Path:
 
 def _prepare_dir(folder: Path) -> Path:
     """Create the cache directory owner-only if missing; raise ``OSError`` if it is not a directory."""
+    if folder.exists() and not folder.is_dir():
+        raise NotADirectoryError(errno.ENOTDIR, "it is not a directory", str(folder))
     if not folder.is_dir():
         folder.mkdir(mode=0o700, parents=True, exist_ok=True)
-    if not folder.is_dir():
-        raise NotADirectoryError(f"{folder} is not a directory")
     return folder
 
 

@@ -245,5 +245,9 @@ def _main(argv=None) -> int:
         print(f"internal error in {args.command}: {type(exc).__name__}: {exc} "
               f"(set GHAME_DEBUG=1 for the traceback)", file=sys.stderr)
         return 1
-    print(text)
+    try:
+        print(text, flush=True)
+    except BrokenPipeError:  # the reader went away (`... | head`): not an error of ours
+        sys.stdout = open(os.devnull, "w")
+        return 141
     return 0
