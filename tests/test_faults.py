@@ -40,7 +40,7 @@ THESIS_GRID = {"Ki": -4.0888, "zi": 0.8258, "pi": 2.434, "Kq": -34.412, "Kff": 0
 def _private_cache(tmp_path, monkeypatch):
     """Every test gets its own cache directory and fresh one-time warnings."""
     monkeypatch.setenv("GHAME_CACHE_DIR", str(tmp_path / "cache"))
-    monkeypatch.setattr(cache, "_warned", set())
+    monkeypatch.setattr(cache, "_warned", set(), raising=False)
 
 
 def _env(**extra):
@@ -245,7 +245,7 @@ def test_unusable_cache_still_returns_the_result(tmp_path, monkeypatch, capsys):
     assert "not cached" in capsys.readouterr().err
     # through the CLI: a command that uses the cache still prints its result, exit 0
     monkeypatch.setenv("GHAME_CACHE_DIR", str(afile))
-    monkeypatch.setattr(cache, "_warned", set())
+    monkeypatch.setattr(cache, "_warned", set(), raising=False)
     rc, out, err = _run(capsys, ["bench", "--suite", "compleib", "--problems", "NN2", "--starts", "1",
                                  "--cache", "--json"])
     assert rc == 0, err
