@@ -20,7 +20,7 @@ python:
 	@$(PYTHON) -c 'import sys; print(sys.executable, "%d.%d.%d" % sys.version_info[:3])' 2>/dev/null || { echo "$(PYTHON) does not run: install python3.13, python3.12 or python3.11 (or set PYTHON=/path/to/python3.x)"; exit 1; }
 
 $(BIN)/python:
-	@$(MAKE) --no-print-directory -s python PYTHON="$(PYTHON)" >/dev/null || { $(MAKE) --no-print-directory -s python PYTHON="$(PYTHON)"; exit 1; }
+	@$(MAKE) --no-print-directory -s python PYTHON="$(PYTHON)"
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 
