@@ -465,9 +465,19 @@ def test_ctrl_c_exits_130_without_orphans(tmp_path):
     (["tune", "--starts", "many"], "--starts"),
 ])
 def test_count_options_are_bounded(argv, option, capsys, monkeypatch):
-    from ghame_lib import cli
+    import concurrent.futures as cf
 
-    monkeypatch.setattr(cli, "to_jsonable", lambda r: pytest.fail("the command ran"))
+    from ghame_lib import analysis, cli, designs
+    from ghame_lib.benchmarks import suite
+    from ghame_lib.commands import margins as margins_cmd
+    from ghame_lib.sim import sweep
+
+    def no_work(*a, **k):  # an unbounded count must never reach the work (10**6 workers would fork)
+        pytest.fail("the command ran with an out-of-range count")
+
+    for mod, name in ((cli, "to_jsonable"), (cf, "ProcessPoolExecutor"), (designs, "run_tuning"),
+                      (analysis, "margin_table"), (margins_cmd, "margin_table"), (sweep, "run_sweep"), (suite, "run_suite")):
+        monkeypatch.setattr(mod, name, no_work)
     t0 = time.perf_counter()
     rc, out, err = _run(capsys, argv)
     assert rc == 2 and out == ""
