@@ -3,7 +3,7 @@ title: "Robust H-infinity control of the GHAME hypersonic vehicle, rebuilt in Py
 author: "The GHAME book authors"
 copyright: "2026"
 only_build_toc_files: true
-exclude_patterns: [_build, .venv, .pytest_cache, .git, .ci, "**.ipynb_checkpoints", README.md, tests, ghame_lib]
+exclude_patterns: [_build, _static, .venv, .pytest_cache, .git, .ci, "**.ipynb_checkpoints", README.md, tests, ghame_lib]
 
 execute:
   execute_notebooks: cache
@@ -19,9 +19,13 @@ sphinx:
     - sphinxcontrib.bibtex
   config:
     numfig: true
+    bibtex_default_style: plain   # numbered labels: the GHAME report has no year to build an alpha label from
     nb_render_markdown_format: myst   # tables displayed with IPython Markdown render as tables
     suppress_warnings: ["mystnb.unknown_mime_type"]
     html_show_copyright: false
+    # MathJax 3 shipped with the build (tools/install_mathjax.py copies it into _static/mathjax):
+    # the book typesets its formulas with no network
+    mathjax_path: mathjax/tex-mml-chtml.js
 
 parse:
   myst_enable_extensions:
