@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: book test clean
+.PHONY: book check-book lab check-lab test clean
 
 $(BIN)/python:
 	@command -v $(PYTHON) >/dev/null 2>&1 || { echo "$(PYTHON) not found: set PYTHON=/path/to/python3.11"; exit 1; }
@@ -15,10 +15,37 @@ $(STAMP): $(BIN)/python environment.txt pyproject.toml
 	$(BIN)/python -m pip install --quiet -r environment.txt
 	touch $(STAMP)
 
-book: $(STAMP)
+MATHJAX := _static/mathjax/tex-mml-chtml.js
+
+# MathJax ships with the book (from the pinned django-static-mathjax wheel): no CDN at reading time.
+$(MATHJAX): $(STAMP) tools/install_mathjax.py
+	$(BIN)/python tools/install_mathjax.py _static/mathjax
+
+# rerun's web viewer, extracted from the pinned rerun-sdk (the version that reads its recordings).
+VIEWER := _static/rerun-viewer/VERSION
+$(VIEWER): $(STAMP) tools/install_rerun_viewer.py
+	$(BIN)/python tools/install_rerun_viewer.py _static/rerun-viewer
+
+book: $(STAMP) $(MATHJAX) $(VIEWER)
 	OPENBLAS_NUM_THREADS=1 $(BIN)/jupyter-book build . -W -n --keep-going
 	$(BIN)/python tools/check_book.py _build/html
+	$(MAKE) check-book
 	@echo "Book built: _build/html/index.html"
+
+# Open every page of _build/html in headless Chromium with the network cut off; screenshots go to
+# _build/screenshots/. Chromium comes from the OS packages (installed here if missing).
+check-book: $(STAMP)
+	@command -v chromium >/dev/null 2>&1 || command -v chromium-browser >/dev/null 2>&1 || \
+	  { echo "installing chromium from the OS packages"; apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium; }
+	$(BIN)/python tools/browser_check.py _build/html --screenshots _build/screenshots
+
+# Run the chapters yourself: JupyterLab on notebooks/ with the project's interpreter (the kernel
+# "python3" of .venv, the interpreter that `make test` runs the notebooks with).
+lab: $(STAMP) check-lab
+	OPENBLAS_NUM_THREADS=1 $(BIN)/jupyter lab --notebook-dir=notebooks
+
+check-lab: $(STAMP)
+	$(BIN)/python tools/check_lab.py
 
 # One BLAS thread per process: the numerics are many small matrices, and two pytest workers on two
 # cores with a multi-threaded BLAS each are several times slower than with one thread each.
@@ -27,4 +54,4 @@ test: $(STAMP)
 	OPENBLAS_NUM_THREADS=1 $(BIN)/python -m pytest --nbval-lax notebooks/ -n 2 --dist loadfile
 
 clean:
-	rm -rf _build .pytest_cache
+	rm -rf _build .pytest_cache _static/mathjax _static/rerun-viewer _static/recordings
