@@ -115,7 +115,7 @@ def plot_nichols(ax, loops, nominal: int | None = 0, worst: int | None = None, w
     ax.grid(True, alpha=0.3)
     if title:
         ax.set_title(title)
-    ax.legend(fontsize=7, loc="lower left")
+    ax.legend(loc="lower left")
     return ax
 
 
@@ -136,7 +136,15 @@ def plot_bode(ax_mag, ax_phase, omega, loops, nominal: int | None = 0, worst: in
     """Bode magnitude [dB] and phase [deg] of many SISO loop responses (shape ``(n, len(omega))``)."""
     loops = np.atleast_2d(np.asarray(loops))
     _curves(ax_mag, omega, 20 * np.log10(np.abs(loops)), nominal, worst, worst_label)
-    _curves(ax_phase, omega, np.array([nichols_phase_deg(L) for L in loops]), nominal, worst, worst_label)
+    # one phase branch for all models: each unwrapped curve is shifted by a multiple of 360 deg to lie
+    # within 180 deg of the reference curve (the nominal one) at its gain crossover
+    ref = loops[nominal if nominal is not None else 0]
+    ph_ref = nichols_phase_deg(ref)
+    above = np.nonzero(np.abs(ref) >= 1.0)[0]
+    k = int(above[-1]) if above.size else 0
+    ph = np.degrees(np.unwrap(np.angle(loops), axis=1))
+    ph = ph - 360.0 * np.round((ph[:, k] - ph_ref[k]) / 360.0)[:, None]
+    _curves(ax_phase, omega, ph, nominal, worst, worst_label)
     for ax in (ax_mag, ax_phase):
         ax.set_xscale("log")
         ax.grid(True, which="both", alpha=0.3)
@@ -147,7 +155,7 @@ def plot_bode(ax_mag, ax_phase, omega, loops, nominal: int | None = 0, worst: in
     ax_phase.set_xlabel("frequency [rad/s]")
     if title:
         ax_mag.set_title(title)
-    ax_mag.legend(fontsize=7)
+    ax_mag.legend()
 
 
 def plot_sigma(ax, omega, H, nominal: int | None = 0, worst: int | None = None, worst_label: str = "worst",
@@ -162,7 +170,7 @@ def plot_sigma(ax, omega, H, nominal: int | None = 0, worst: int | None = None, 
     ax.set_ylabel(ylabel)
     if title:
         ax.set_title(title)
-    ax.legend(fontsize=7)
+    ax.legend()
 
 
 def plot_steps(ax, t, Y, nominal: int | None = 0, worst: int | None = None, worst_label: str = "worst",
@@ -174,4 +182,4 @@ def plot_steps(ax, t, Y, nominal: int | None = 0, worst: int | None = None, wors
     ax.set_ylabel(ylabel)
     if title:
         ax.set_title(title)
-    ax.legend(fontsize=7)
+    ax.legend()

@@ -10,7 +10,7 @@ _DEG = 180.0 / np.pi
 
 
 def plot_responses(result, title: str = "", highlight: int = 0, trim_nz=None, axes=None):
-    """Four panels: ``n_z`` (and reference), elevon deflection (and command), deflection rate, ``q``.
+    """Four panels, two by two: ``n_z`` (and reference), elevon deflection (and command), deflection rate, ``q``.
 
     Every case is drawn thin and grey, the ``highlight`` case (the nominal one)
     thick and red, as in the thesis.  Load factors are shown as deviations
@@ -24,7 +24,8 @@ def plot_responses(result, title: str = "", highlight: int = 0, trim_nz=None, ax
     s = result.signals
     t = result.t
     if axes is None:
-        fig, axes = plt.subplots(4, 1, figsize=(9, 10), sharex=True)
+        fig, axes = plt.subplots(2, 2, figsize=(9, 6.2), sharex=True, layout="constrained")
+        axes = axes.ravel()
     else:
         fig = axes[0].figure
     nz0 = (s["n_z_ref"][:, 0] if trim_nz is None else np.asarray(trim_nz, float))
@@ -44,13 +45,13 @@ def plot_responses(result, title: str = "", highlight: int = 0, trim_nz=None, ax
     axes[1].set_ylabel("$\\delta_e$ (solid), cmd (dashed) [deg]")
     axes[2].set_ylabel("$\\dot\\delta_e$ [deg/s]")
     axes[3].set_ylabel("$q$ [deg/s]")
+    axes[2].set_xlabel("time [s]")
     axes[3].set_xlabel("time [s]")
     axes[0].legend(loc="upper right")
     for ax in axes:
         ax.grid(True, alpha=0.3)
     if title:
-        axes[0].set_title(title)
-    fig.tight_layout()
+        fig.suptitle(title)
     return fig
 
 
