@@ -67,7 +67,8 @@ def _disk_patch(ax, size, skew, **kw):
 
 def plot_nichols(ax, loops, nominal: int | None = 0, worst: int | None = None, worst_label: str = "worst",
                  alpha_worst: float | None = None, skew: float = 0.0, required_gm_db: float = 6.0,
-                 phase_lim=(-360.0, 0.0), gain_lim=(-30.0, 30.0), title: str | None = None):
+                 phase_lim=(-360.0, 0.0), gain_lim=(-30.0, 30.0), title: str | None = None,
+                 phase_tick_deg: float = 45.0, legend: bool = True):
     """Nichols chart of many SISO loop responses with the worst-case disk and the exclusion region.
 
     Parameters
@@ -84,6 +85,10 @@ def plot_nichols(ax, loops, nominal: int | None = 0, worst: int | None = None, w
     required_gm_db : float
         Disk gain margin of the exclusion region (6 dB: thesis requirement 2,
         disk size 0.665 for skew 0, DPM 36.9 deg).
+    phase_tick_deg : float
+        Spacing of the phase ticks [deg] (90 for a small panel).
+    legend : bool
+        Draw the legend in the panel (leave it out in a grid of panels and draw one for the figure).
     """
     loops = np.atleast_2d(np.asarray(loops))
     a_req = alpha_from_gain_margin_db(required_gm_db, skew)
@@ -109,13 +114,14 @@ def plot_nichols(ax, loops, nominal: int | None = 0, worst: int | None = None, w
     ax.plot([-180], [0], "k+", ms=10)
     ax.set_xlim(*phase_lim)
     ax.set_ylim(*gain_lim)
-    ax.set_xticks(np.arange(phase_lim[0], phase_lim[1] + 1, 45))
+    ax.set_xticks(np.arange(phase_lim[0], phase_lim[1] + 1, phase_tick_deg))
     ax.set_xlabel("open-loop phase [deg]")
     ax.set_ylabel("open-loop gain [dB]")
     ax.grid(True, alpha=0.3)
     if title:
         ax.set_title(title)
-    ax.legend(loc="lower left")
+    if legend:
+        ax.legend(loc="lower left")
     return ax
 
 
