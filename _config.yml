@@ -7,7 +7,7 @@ exclude_patterns: [_build, _static, .venv, .pytest_cache, .git, .ci, "**.ipynb_c
 
 execute:
   execute_notebooks: cache
-  timeout: 900
+  timeout: 1800   # per notebook: tuning a design takes minutes, longer on a loaded machine
   allow_errors: false
   exclude_patterns: []
 
