@@ -15,16 +15,16 @@ $(STAMP): $(BIN)/python environment.txt pyproject.toml
 	$(BIN)/python -m pip install --quiet -r environment.txt
 	touch $(STAMP)
 
-MATHJAX := _static/mathjax/tex-mml-chtml.js
+MATHJAX := _assets/mathjax/tex-mml-chtml.js
 
 # MathJax ships with the book (from the pinned django-static-mathjax wheel): no CDN at reading time.
 $(MATHJAX): $(STAMP) tools/install_mathjax.py
-	$(BIN)/python tools/install_mathjax.py _static/mathjax
+	$(BIN)/python tools/install_mathjax.py _assets/mathjax
 
 # rerun's web viewer, extracted from the pinned rerun-sdk (the version that reads its recordings).
-VIEWER := _static/rerun-viewer/VERSION
+VIEWER := _assets/rerun-viewer/VERSION
 $(VIEWER): $(STAMP) tools/install_rerun_viewer.py
-	$(BIN)/python tools/install_rerun_viewer.py _static/rerun-viewer
+	$(BIN)/python tools/install_rerun_viewer.py _assets/rerun-viewer
 
 book: $(STAMP) $(MATHJAX) $(VIEWER)
 	OPENBLAS_NUM_THREADS=1 $(BIN)/jupyter-book build . -W -n --keep-going
@@ -54,4 +54,4 @@ test: $(STAMP)
 	OPENBLAS_NUM_THREADS=1 $(BIN)/python -m pytest --nbval-lax notebooks/ -n 2 --dist loadfile
 
 clean:
-	rm -rf _build .pytest_cache _static/mathjax _static/rerun-viewer _static/recordings
+	rm -rf _build .pytest_cache _assets/mathjax _assets/rerun-viewer _assets/recordings

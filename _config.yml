@@ -3,7 +3,7 @@ title: "Robust H-infinity control of the GHAME hypersonic vehicle, rebuilt in Py
 author: "The GHAME book authors"
 copyright: "2026"
 only_build_toc_files: true
-exclude_patterns: [_build, _static, .venv, .pytest_cache, .git, .ci, "**.ipynb_checkpoints", README.md, tests, ghame_lib]
+exclude_patterns: [_build, _assets, .venv, .pytest_cache, .git, .ci, "**.ipynb_checkpoints", README.md, tests, ghame_lib]
 
 execute:
   execute_notebooks: cache
@@ -23,8 +23,11 @@ sphinx:
     nb_render_markdown_format: myst   # tables displayed with IPython Markdown render as tables
     suppress_warnings: ["mystnb.unknown_mime_type"]
     html_show_copyright: false
-    # MathJax 3 shipped with the build (tools/install_mathjax.py copies it into _static/mathjax):
-    # the book typesets its formulas with no network
+    # Static files come from _assets/ (copied to _static/ in the output). Not a folder named _static:
+    # Jupyter Book would add every .js file in it to every page. MathJax 3 ships with the build
+    # (tools/install_mathjax.py copies it into _assets/mathjax): formulas typeset with no network.
+    html_static_path: [_assets]
+    html_css_files: [book.css]
     mathjax_path: mathjax/tex-mml-chtml.js
 
 parse:

@@ -53,6 +53,9 @@ VIEWER_TIMEOUT_S = 60.0
 VIEWER_PAGES = ("notebooks/09_nonlinear_simulation.html",)
 """Pages that must embed a rerun viewer (a ``.rerun-viewer`` element with an ``<iframe>``)."""
 SKIP_PAGES = ("genindex.html", "search.html")
+BENIGN_EXCEPTIONS = ("THEBE_JS_URL",)
+"""JavaScript errors of the theme itself that do not affect a page (sphinx-thebe declares its
+constant twice)."""
 
 PAGE_PROBE = r"""
 (() => {
@@ -164,7 +167,7 @@ class Browser:
         port_file = Path(self.profile) / "DevToolsActivePort"
         t0 = time.time()
         while not port_file.exists() or not port_file.read_text().strip():
-            if time.time() - t0 > 30 or self.proc.poll() is not None:
+            if time.time() - t0 > 120 or self.proc.poll() is not None:
                 raise SystemExit("browser check: Chromium did not start")
             time.sleep(0.1)
         port = int(port_file.read_text().split()[0])
@@ -306,6 +309,8 @@ def check_page(b: Browser, base: str, rel: str, problems: list, external: set) -
         elif m == "Runtime.exceptionThrown":
             d = p["exceptionDetails"]
             msg = d.get("exception", {}).get("description", d.get("text", ""))
+            if any(b in (msg or "") for b in BENIGN_EXCEPTIONS):
+                continue
             problems.append(f"{rel}: JavaScript exception: {msg.splitlines()[0][:160] if msg else '?'}")
     if rel in VIEWER_PAGES and info["viewers"] == 0:
         problems.append(f"{rel}: no rerun viewer (.rerun-viewer iframe) on the page")
@@ -382,7 +387,7 @@ def main(argv=None) -> int:
         b.close()
         httpd.shutdown()
     check_links(root, base, infos, problems)
-    for path in sorted(set(_Handler.missing)):
+    for path in sorted(set(_Handler.missing) - {"/favicon.ico"}):  # the browser asks for it by itself
         problems.append(f"missing resource (404): {path}")
     for p in problems:
         print("browser check:", p)

@@ -1,7 +1,7 @@
 """Copy MathJax 3 from the installed ``django-static-mathjax`` wheel (pinned in environment.txt) into
-``_static/mathjax/``, so that the built book typesets its formulas with no network.
+``_assets/mathjax/``, so that the built book typesets its formulas with no network.
 
-Usage: ``python tools/install_mathjax.py [DEST]`` (default ``_static/mathjax``). Only what the
+Usage: ``python tools/install_mathjax.py [DEST]`` (default ``_assets/mathjax``). Only what the
 ``tex-mml-chtml`` component loads is copied: the component itself, the TeX extensions it may load
 on demand, the CHTML fonts, the menu and the assistive MathML (not the speech-rule engine nor the
 SVG output, which the book does not use). ``_config.yml`` points Sphinx's ``mathjax_path`` at it.
@@ -44,7 +44,7 @@ def install(dest: Path) -> int:
 
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else argv
-    dest = Path(argv[0] if argv else "_static/mathjax")
+    dest = Path(argv[0] if argv else "_assets/mathjax")
     n = install(dest)
     size = sum(f.stat().st_size for f in dest.rglob("*") if f.is_file())
     print(f"MathJax: {n} files, {size / 1e6:.1f} MB -> {dest}")

@@ -1,7 +1,7 @@
-"""Extract rerun's web viewer from the pinned ``rerun-sdk`` into ``_static/rerun-viewer/``, so that
+"""Extract rerun's web viewer from the pinned ``rerun-sdk`` into ``_assets/rerun-viewer/``, so that
 the book can show its recordings in the page with no network.
 
-Usage: ``python tools/install_rerun_viewer.py [DEST]`` (default ``_static/rerun-viewer``).
+Usage: ``python tools/install_rerun_viewer.py [DEST]`` (default ``_assets/rerun-viewer``).
 
 The ``rerun`` command of the ``rerun-sdk`` wheel (pinned in ``environment.txt``) embeds a web
 viewer of its own version, the one that reads the recordings that version writes. Run as
@@ -95,7 +95,7 @@ def install(dest: Path) -> None:
 
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else argv
-    install(Path(argv[0] if argv else "_static/rerun-viewer"))
+    install(Path(argv[0] if argv else "_assets/rerun-viewer"))
     return 0
 
 
