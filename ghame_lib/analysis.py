@@ -31,6 +31,7 @@ from tqdm.auto import tqdm
 
 from ghame_lib import fcs
 from ghame_lib.robust import margins as mg
+from ghame_lib.robust.lft import lower_lft
 from ghame_lib.robust.worstcase import worst_case
 from ghame_lib.uncertainty import UncertainSS
 
@@ -343,28 +344,6 @@ def short_period_mode(poles, actuator_min_rps: float = 20.0):
     return float(wn), float((re[0] + re[1]) / (2.0 * wn))
 
 
-def _lft_lower(P, K, nw, nz):
-    """Lower LFT of ``P`` (inputs ``[w; u]``, outputs ``[z; y]``) closed by ``u = K y`` (numpy)."""
-    A, B, C, D = P
-    Ak, Bk, Ck, Dk = K
-    B1, B2 = B[:, :nw], B[:, nw:]
-    C1, C2 = C[:nz], C[nz:]
-    D11, D12, D21, D22 = D[:nz, :nw], D[:nz, nw:], D[nz:, :nw], D[nz:, nw:]
-    n, nk = A.shape[0], Ak.shape[0]
-    E = np.eye(Dk.shape[0]) - Dk @ D22
-    Ux = np.linalg.solve(E, np.hstack([Dk @ C2, Ck]))
-    Uw = np.linalg.solve(E, Dk @ D21)
-    Yx = np.hstack([C2, np.zeros((C2.shape[0], nk))]) + D22 @ Ux
-    Yw = D21 + D22 @ Uw
-    Acl = np.block([[A, np.zeros((n, nk))], [np.zeros((nk, n)), Ak]])
-    Acl = Acl + np.vstack([B2, np.zeros((nk, B2.shape[1]))]) @ Ux + np.vstack([np.zeros((n, Bk.shape[1])), Bk]) @ Yx
-    Bcl = (np.vstack([B1, np.zeros((nk, nw))]) + np.vstack([B2, np.zeros((nk, B2.shape[1]))]) @ Uw
-           + np.vstack([np.zeros((n, Bk.shape[1])), Bk]) @ Yw)
-    Ccl = np.hstack([C1, np.zeros((nz, nk))]) + D12 @ Ux
-    Dcl = D11 + D12 @ Uw
-    return Acl, Bcl, Ccl, Dcl
-
-
 CL_INPUTS = ("r", "d_i", "d_o")
 CL_OUTPUTS = ("y", "u", "n_z", "q", "e")
 
@@ -412,7 +391,7 @@ class ClosedLoops:
 
     def matrices(self, delta):
         """Closed-loop ``(A, B, C, D)`` at normalised deviations ``delta``."""
-        return _lft_lower(self.open.matrices(delta), self.K, nw=3, nz=len(CL_OUTPUTS))
+        return lower_lft(self.open.matrices(delta), self.K, nw=3, nz=len(CL_OUTPUTS))
 
     def system(self, delta) -> ct.StateSpace:
         """Closed loop at ``delta`` as a named StateSpace."""

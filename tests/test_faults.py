@@ -432,7 +432,8 @@ def test_ctrl_c_exits_130_without_orphans(tmp_path):
     out_file.write_text('{"controller": "previous"}\n')
     proc = subprocess.Popen([sys.executable, "-m", "ghame_lib", "tune", "--starts", "8", "--workers", "2",
                              "--out", str(out_file)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True, env=_env(), start_new_session=True)
+                            text=True, env=_env(GHAME_CACHE_DIR=tmp_path / "cache"),  # a cached design
+                            start_new_session=True)                                    # would skip the pool
     deadline = time.monotonic() + 60
     while len(_session_processes(proc.pid)) < 3 and time.monotonic() < deadline:  # the pool is working
         time.sleep(0.1)

@@ -31,7 +31,31 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["LFT", "lft_from_affine", "lft_from_uncertain", "affine_terms"]
+__all__ = ["LFT", "lft_from_affine", "lft_from_uncertain", "affine_terms", "lower_lft"]
+
+
+def lower_lft(P, K, nw: int, nz: int):
+    """Lower LFT of ``P = (A, B, C, D)`` (inputs ``[w; u]``, outputs ``[z; y]``, ``nw`` and ``nz``
+    first) closed by ``u = K y`` with ``K = (Ak, Bk, Ck, Dk)``; returns the closed loop's
+    ``(A, B, C, D)`` from ``w`` to ``z``, the plant's states first."""
+    A, B, C, D = P
+    Ak, Bk, Ck, Dk = K
+    B1, B2 = B[:, :nw], B[:, nw:]
+    C1, C2 = C[:nz], C[nz:]
+    D11, D12, D21, D22 = D[:nz, :nw], D[:nz, nw:], D[nz:, :nw], D[nz:, nw:]
+    n, nk = A.shape[0], Ak.shape[0]
+    E = np.eye(Dk.shape[0]) - Dk @ D22
+    Ux = np.linalg.solve(E, np.hstack([Dk @ C2, Ck]))
+    Uw = np.linalg.solve(E, Dk @ D21)
+    Yx = np.hstack([C2, np.zeros((C2.shape[0], nk))]) + D22 @ Ux
+    Yw = D21 + D22 @ Uw
+    Bu = np.vstack([B2, np.zeros((nk, B2.shape[1]))])
+    Bv = np.vstack([np.zeros((n, Bk.shape[1])), Bk])
+    Acl = np.block([[A, np.zeros((n, nk))], [np.zeros((nk, n)), Ak]]) + Bu @ Ux + Bv @ Yx
+    Bcl = np.vstack([B1, np.zeros((nk, nw))]) + Bu @ Uw + Bv @ Yw
+    Ccl = np.hstack([C1, np.zeros((nz, nk))]) + D12 @ Ux
+    Dcl = D11 + D12 @ Uw
+    return Acl, Bcl, Ccl, Dcl
 
 
 @dataclass(frozen=True)
@@ -154,27 +178,9 @@ class LFT:
         The plant part must have inputs ``[w_p; u_K]`` (``nw`` exogenous first)
         and outputs ``[z_p; v_K]`` (``nz`` first); the result has ports ``w_p -> z_p``.
         """
-        Ak, Bk, Ck, Dk = (np.atleast_2d(np.asarray(m, float)) for m in K)
-        nd = self.nd
-        A, B, C, D = self.A, self.B, self.C, self.D
+        K = tuple(np.atleast_2d(np.asarray(m, float)) for m in K)
         # treat [w; w_p] as the exogenous inputs and [z; z_p] as the outputs
-        ne, no = nd + nw, nd + nz
-        B1, B2 = B[:, :ne], B[:, ne:]
-        C1, C2 = C[:no], C[no:]
-        D11, D12, D21, D22 = D[:no, :ne], D[:no, ne:], D[no:, :ne], D[no:, ne:]
-        n, nk = A.shape[0], Ak.shape[0]
-        E = np.eye(Dk.shape[0]) - Dk @ D22
-        Ux = np.linalg.solve(E, np.hstack([Dk @ C2, Ck]))
-        Uw = np.linalg.solve(E, Dk @ D21)
-        Yx = np.hstack([C2, np.zeros((C2.shape[0], nk))]) + D22 @ Ux
-        Yw = D21 + D22 @ Uw
-        Bu = np.vstack([B2, np.zeros((nk, B2.shape[1]))])
-        Bv = np.vstack([np.zeros((n, Bk.shape[1])), Bk])
-        Acl = np.block([[A, np.zeros((n, nk))], [np.zeros((nk, n)), Ak]]) + Bu @ Ux + Bv @ Yx
-        Bcl = np.vstack([B1, np.zeros((nk, ne))]) + Bu @ Uw + Bv @ Yw
-        Ccl = np.hstack([C1, np.zeros((no, nk))]) + D12 @ Ux
-        Dcl = D11 + D12 @ Uw
-        return self._with(Acl, Bcl, Ccl, Dcl)
+        return self._with(*lower_lft((self.A, self.B, self.C, self.D), K, self.nd + nw, self.nd + nz))
 
     def series_output(self, W) -> "LFT":
         """The LFT of ``W F_u(M, Delta)`` for a fixed system ``W = (Aw, Bw, Cw, Dw)`` on the outputs."""
