@@ -22,7 +22,6 @@ the argument parser, before any work.
 from __future__ import annotations
 
 import argparse
-import contextlib
 import importlib
 import json
 import math
@@ -34,6 +33,7 @@ import sys
 import numpy as np
 
 from ghame_lib import commands as _commands_pkg
+from ghame_lib.pools import worker_pool  # noqa: F401  (the commands' process pools)
 
 
 def command_modules() -> dict:
@@ -116,39 +116,6 @@ def bounded_int(option: str, lo: int | None = None, hi: int | None = None):
 
     parse.__name__ = f"integer {lo}..{hi}"
     return parse
-
-
-def _ignore_sigint():  # pragma: no cover - runs in the worker processes
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-
-
-@contextlib.contextmanager
-def worker_pool(workers: int):
-    """A ``ProcessPoolExecutor`` of ``workers`` processes (``None`` for 0), stopped however the block ends.
-
-    The workers ignore SIGINT (Ctrl-C reaches the whole process group; only this process
-    handles it); when the block is left by an exception (``KeyboardInterrupt`` included)
-    pending work is cancelled and the workers are terminated, so no orphan keeps running.
-    """
-    if not workers or workers <= 0:
-        yield None
-        return
-    import concurrent.futures as cf
-
-    ex = cf.ProcessPoolExecutor(workers, initializer=_ignore_sigint)
-    try:
-        yield ex
-    except BaseException:
-        procs = list((getattr(ex, "_processes", None) or {}).values())
-        ex.shutdown(wait=False, cancel_futures=True)
-        for proc in procs:
-            if proc.is_alive():
-                proc.terminate()
-        for proc in procs:
-            proc.join(timeout=5)
-        raise
-    else:
-        ex.shutdown()
 
 
 class Terminated(BaseException):

@@ -204,19 +204,15 @@ def tuned(name: str, starts: int = TUNE_STARTS, seed: int = TUNE_SEED, workers: 
     -------
     (Design, TuneResult, controller dict)
     """
-    import concurrent.futures as cf
-
     from ghame_lib.cache import cached
+    from ghame_lib.pools import worker_pool
 
     d = design(name)
 
     def compute():
-        ex = cf.ProcessPoolExecutor(workers) if workers > 1 else None
-        try:
+        # workers ignore Ctrl-C and are terminated if the tuning is interrupted (no orphans)
+        with worker_pool(workers if workers > 1 else 0) as ex:
             res = run_tuning(d, starts, seed, executor=ex, progress=progress)
-        finally:
-            if ex is not None:
-                ex.shutdown()
         return replace(res, blocks={})  # StateSpace objects do not pickle; rebuilt below
 
     res, _ = cached(f"tune-{name}", {"design": name, "starts": int(starts), "seed": int(seed)}, compute,

@@ -425,15 +425,21 @@ def _session_processes(sid):
     return out
 
 
-def test_ctrl_c_exits_130_without_orphans(tmp_path):
+@pytest.mark.parametrize("argv", [
+    ["tune", "--starts", "8", "--workers", "2"],
+    ["margins", "--controller", "ours-nominal", "--models", "1"],   # the cached design's first tuning
+], ids=["tune", "margins-first-tuning"])
+def test_ctrl_c_exits_130_without_orphans(tmp_path, argv):
+    cache = tmp_path / "cache"                 # empty: a cached design would skip the pool
     tmp_path = tmp_path / "out"
     tmp_path.mkdir()
     out_file = tmp_path / "c.json"
     out_file.write_text('{"controller": "previous"}\n')
-    proc = subprocess.Popen([sys.executable, "-m", "ghame_lib", "tune", "--starts", "8", "--workers", "2",
-                             "--out", str(out_file)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True, env=_env(GHAME_CACHE_DIR=tmp_path / "cache"),  # a cached design
-                            start_new_session=True)                                    # would skip the pool
+    if argv[0] == "tune":
+        argv = argv + ["--out", str(out_file)]
+    proc = subprocess.Popen([sys.executable, "-m", "ghame_lib", *argv], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, env=_env(GHAME_CACHE_DIR=cache),
+                            start_new_session=True)
     deadline = time.monotonic() + 60
     while len(_session_processes(proc.pid)) < 3 and time.monotonic() < deadline:  # the pool is working
         time.sleep(0.1)
