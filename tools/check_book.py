@@ -28,7 +28,9 @@ def chapter_files(toc_path: Path) -> list[str]:
 
 
 def uncaptioned_images(html: str) -> int:
-    """Number of images that are not inside a ``<figure>`` with a ``<figcaption>``."""
+    """Number of images that are not inside a ``<figure>`` with a ``<figcaption>`` (still images that
+    stand in for an embedded viewer when JavaScript is off, inside ``<noscript>``, are not figures)."""
+    html = re.sub(r"<noscript>.*?</noscript>", "", html, flags=re.S)
     captioned = sum(len(re.findall(r"<img ", fig)) for fig in re.findall(r"<figure.*?</figure>", html, re.S)
                     if "<figcaption" in fig)
     return len(re.findall(r"<img ", html)) - captioned
