@@ -487,22 +487,12 @@ def summary(rows) -> dict:
 
 
 def to_strict_json(obj):
-    """``obj`` with every non-finite float replaced by ``None`` (strict JSON has no ``NaN``/
-    ``Infinity``), numpy scalars and arrays converted, tuples to lists."""
-    if isinstance(obj, dict):
-        return {str(k): to_strict_json(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [to_strict_json(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return to_strict_json(obj.tolist())
-    if isinstance(obj, (bool, np.bool_)):
-        return bool(obj)
-    if isinstance(obj, (np.integer,)):
-        return int(obj)
-    if isinstance(obj, (float, np.floating)):
-        v = float(obj)
-        return v if math.isfinite(v) else None
-    return obj
+    """``obj`` as plain strict JSON types: numpy scalars and arrays converted, tuples to lists, every
+    non-finite float ``None`` (the CLI's :func:`~ghame_lib.cli.to_jsonable` and
+    :func:`~ghame_lib.cli.strict_json`)."""
+    from ghame_lib.cli import strict_json, to_jsonable
+
+    return strict_json(to_jsonable(obj))
 
 
 # ---------------------------------------------------------------------------------------------
