@@ -104,3 +104,48 @@ def test_unstabilisable_start_is_reported():
     loop = LoopModel([P2, sj], [blk], ["w"], ["y1", "y2"])
     with pytest.raises(RuntimeError, match="could not stabilise"):
         tune([loop], [Gain("g", "w", "y2", 10.0)], Parametrization([blk]), starts=2, seed=0, progress=False)
+
+
+def test_problems_the_tuner_cannot_take_are_refused():
+    """A plant or problem the tuner would treat wrongly is refused with a message that names it: a
+    discrete-time plant (it was silently taken as continuous), non-finite matrices, an input nothing
+    drives, an analysis input that feeds nothing (a misspelt name), no models, no goals, blocks that
+    are not the parametrization's; the same for ``hinfstruct`` and the norms."""
+    from ghame_lib.robust import hinf_norm, hinfstruct
+
+    G = ct.tf([1.0], [1.0, 1.0, 0.0], inputs="u", outputs="y", name="G")
+    S = ct.summing_junction(["r", "-y"], "e", name="S")
+    K = TunableGain("K", ["e"], ["u"])
+    goal = Gain("T", "r", "y", 2.0, role="soft")
+    Gd = ct.tf([1.0], [1.0, 0.5], 0.1, inputs="u", outputs="y", name="G")
+    Gn = ct.ss([[np.nan]], [[1.0]], [[1.0]], [[0.0]], inputs="u", outputs="y", name="G")
+    with pytest.raises(ValueError, match="system 'G' is discrete-time"):
+        LoopModel([Gd, S], [K], ["r"], ["y"])
+    with pytest.raises(ValueError, match="system 'G' has non-finite"):
+        LoopModel([Gn, S], [K], ["r"], ["y"])
+    with pytest.raises(ValueError, match="input 'r' of system 'S' is driven by nothing"):
+        LoopModel([G, S], [K], ["rr"], ["y"])
+    with pytest.raises(ValueError, match="analysis input 'd' feeds no system input"):
+        LoopModel([G, S], [K], ["r", "d"], ["y"])
+    loop = LoopModel([G, S], [K], ["r"], ["y"])
+    with pytest.raises(ValueError, match="no models"):
+        tune([], [goal], Parametrization([K]), starts=1, progress=False)
+    with pytest.raises(ValueError, match="no goals"):
+        tune([loop], [], Parametrization([K]), starts=1, progress=False)
+    with pytest.raises(ValueError, match=r"has the tunable blocks \['K'\], the parametrization \[\]"):
+        tune([loop], [goal], Parametrization([]), starts=1, progress=False)
+    assert tune([loop], [goal], Parametrization([K]), starts=2, progress=False).max_soft <= 1.0
+
+    A, B, C = np.array([[0.0, 1.0], [-2.0, -0.1]]), np.array([[0.0, 0.0], [1.0, 1.0]]), np.eye(2)
+    with pytest.raises(ValueError, match="discrete-time"):
+        hinfstruct(ct.ss(0.1 * A, B, C, np.zeros((2, 2)), 0.1), 1, 1, starts=1)
+    with pytest.raises(ValueError, match="non-finite"):
+        hinfstruct(ct.ss(np.where(A == 1.0, np.inf, A), B, C, np.zeros((2, 2))), 1, 1, starts=1)
+    with pytest.raises(ValueError, match=r"P has 1 output\(s\) and 1 input\(s\)"):
+        hinfstruct(ct.tf([1.0], [1.0, 1.0]), 1, 1)
+    with pytest.raises(TypeError, match="got a ndarray"):
+        hinfstruct(np.eye(2), 1, 1)
+    with pytest.raises(ValueError, match="discrete-time"):
+        hinf_norm(ct.tf([1.0], [1.0, 0.5], 0.1))
+    with pytest.raises(ValueError, match="non-finite"):
+        hinf_norm(Gn)

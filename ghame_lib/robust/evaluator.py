@@ -687,6 +687,28 @@ class _Stack:
         self.row_goals = None             # the evaluator's goal -> rows map, rebuilt on demand
 
 
+def _check_problem(loops, goals, param):
+    """Clear messages for a problem the evaluator cannot take: no models, no goals, nothing to tune, or
+    models whose tunable blocks are not those of the parametrization (in its order)."""
+    from ghame_lib.robust.loops import LoopModel
+
+    if not loops:
+        raise ValueError("no models: pass at least one LoopModel")
+    for L in loops:
+        if not isinstance(L, LoopModel):
+            raise TypeError(f"models must be LoopModel objects, got a {type(L).__name__}")
+    if not goals:
+        raise ValueError("no goals: pass at least one goal (ghame_lib.robust.goals)")
+    names = [b.name for b in param.blocks]
+    for L in loops:
+        if [b.name for b in L.blocks] != names:
+            raise ValueError(f"model {L.name!r} has the tunable blocks {[b.name for b in L.blocks]}, the "
+                             f"parametrization {names}: build every model with the parametrization's "
+                             f"blocks, in its order")
+    if param.n == 0:
+        raise ValueError("nothing to tune: the parametrization has no free parameters")
+
+
 def _signature(L):
     return (tuple(L.w), tuple(L.z), tuple(L.u_names), tuple(L.v_names),
             tuple(m.shape for m in L._affine.m0))
@@ -709,6 +731,7 @@ class Evaluator:
     def __init__(self, loops, goals, param, min_decay: float = 0.0):
         self.loops, self.goals, self.param = list(loops), list(goals), param
         self.min_decay = float(min_decay)
+        _check_problem(self.loops, self.goals, param)
         for g in self.goals:
             if g.models is not None:
                 bad = [m for m in g.models if not 1 <= m <= len(self.loops)]

@@ -85,11 +85,20 @@ def ss_matrices(sys):
             B = np.zeros((0, D.shape[1]))
             C = np.zeros((D.shape[0], 0))
         return A, B, C, D
+    if not isinstance(sys, (ct.StateSpace, ct.TransferFunction)):
+        raise TypeError(f"expected a control.StateSpace, TransferFunction or (A, B, C, D), got a "
+                        f"{type(sys).__name__}")
+    if ct.isdtime(sys, strict=True):
+        raise ValueError(f"the system is discrete-time (dt = {sys.dt}); these norms are for continuous-time "
+                         f"systems")
     s = ct.ss(sys)
-    return (np.asarray(s.A, float).reshape(s.nstates, s.nstates),
-            np.asarray(s.B, float).reshape(s.nstates, s.ninputs),
-            np.asarray(s.C, float).reshape(s.noutputs, s.nstates),
-            np.asarray(s.D, float).reshape(s.noutputs, s.ninputs))
+    out = (np.asarray(s.A, float).reshape(s.nstates, s.nstates),
+           np.asarray(s.B, float).reshape(s.nstates, s.ninputs),
+           np.asarray(s.C, float).reshape(s.noutputs, s.nstates),
+           np.asarray(s.D, float).reshape(s.noutputs, s.ninputs))
+    if not all(np.all(np.isfinite(m)) for m in out):
+        raise ValueError("the system has non-finite matrix entries (inf or NaN)")
+    return out
 
 
 def freqresp(A, B, C, D, omega) -> np.ndarray:

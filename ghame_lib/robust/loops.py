@@ -80,7 +80,13 @@ class LoopModel:
         self._fixed = [s for s in systems if not _is_uncertain(s)]
         self.n_parameters = int(self.uncertain.n_parameters) if self.uncertain else 0
         self.parameter_names = list(getattr(self.uncertain, "names", [])) if self.uncertain else []
+        self._check_systems()
         self._affine = AffineMatrices.probe(self._build, self.n_parameters)
+        bad = [k for k, m in zip("ABCD", self._affine.m0) if not np.all(np.isfinite(m))]
+        bad += [f"d{k}/d(delta)" for k, m in zip("ABCD", self._affine.stack) if not np.all(np.isfinite(m))]
+        if bad:
+            raise ValueError(f"loop {name!r}: the interconnection's {', '.join(bad)} hold non-finite entries "
+                             f"(inf or NaN; check the uncertain system's matrices over [-1, 1]^p)")
         self.state_names = self._state_names
         if self.n_parameters:
             scale = max(np.abs(m).max(initial=1.0) for m in self._affine.m0)
@@ -112,6 +118,37 @@ class LoopModel:
         return st
 
     # --- construction -------------------------------------------------------
+    def _check_systems(self):
+        """Refuse what the tuner cannot treat: discrete-time or non-finite systems, analysis inputs
+        that feed nothing (a misspelt name would give a zero transfer) and system inputs that nothing
+        drives (they would be silently zero)."""
+        systems = self._fixed + ([self.uncertain.nominal] if self.uncertain is not None else [])
+        produced, consumed = set(), set()
+        for s in systems:
+            label = getattr(s, "name", None) or type(s).__name__
+            if not hasattr(s, "dt"):
+                raise TypeError(f"loop {self.name!r}: system {label!r} is a {type(s).__name__}; expected a "
+                                f"control.StateSpace or TransferFunction (or an uncertain system)")
+            if ct.isdtime(s, strict=True):
+                raise ValueError(f"loop {self.name!r}: system {label!r} is discrete-time (dt = {s.dt}); the "
+                                 f"tuner works in continuous time (convert it, e.g. with d2c)")
+            ss_ = ct.ss(s)
+            if not all(np.all(np.isfinite(np.asarray(m, float))) for m in (ss_.A, ss_.B, ss_.C, ss_.D)):
+                raise ValueError(f"loop {self.name!r}: system {label!r} has non-finite matrix entries "
+                                 f"(inf or NaN)")
+            produced.update(ss_.output_labels)
+            consumed.update((label, i) for i in ss_.input_labels)
+        inputs = {i for _, i in consumed}
+        driven = produced | set(self.w) | set(self.u_names)
+        for label, i in sorted(consumed):
+            if i not in driven:
+                raise ValueError(f"loop {self.name!r}: input {i!r} of system {label!r} is driven by nothing "
+                                 f"(no system output, analysis input or block output has that name)")
+        for w in self.w:
+            if w not in inputs and w not in self.v_names:
+                raise ValueError(f"loop {self.name!r}: analysis input {w!r} feeds no system input and no "
+                                 f"block input")
+
     def _build(self, delta):
         systems = list(self._fixed)
         if self.uncertain is not None:

@@ -1138,7 +1138,13 @@ def hinfstruct(P, nmeas: int, ncon: int, *, order: int = 0, block=None, starts: 
     from ghame_lib.robust.blocks import Parametrization, TunableGain, TunableSS
     from ghame_lib.robust.loops import LoopModel
 
+    if not isinstance(P, (ct.StateSpace, ct.TransferFunction)):
+        raise TypeError(f"P must be a control.StateSpace or TransferFunction, got a {type(P).__name__}")
     P = ct.ss(P)
+    if P.noutputs < 2 or P.ninputs < 2:
+        raise ValueError(f"P has {P.noutputs} output(s) and {P.ninputs} input(s); the standard form needs at "
+                         f"least one performance output z besides the measurements y and one exogenous "
+                         f"input w besides the controls u")
     nmeas = _check_count("nmeas", nmeas, 1, P.noutputs - 1)
     ncon = _check_count("ncon", ncon, 1, P.ninputs - 1)
     nw, nz = P.ninputs - ncon, P.noutputs - nmeas
@@ -1159,7 +1165,7 @@ def hinfstruct(P, nmeas: int, ncon: int, *, order: int = 0, block=None, starts: 
         raise ValueError(f"block {block.name!r}: its signal names must be distinct and differ from the "
                          f"plant's exogenous signals {w} and performance outputs {z}; got inputs {y}, "
                          f"outputs {u}")
-    G = ct.ss(P.A, P.B, P.C, P.D, inputs=w + u, outputs=z + y, name="P")
+    G = ct.ss(P.A, P.B, P.C, P.D, P.dt, inputs=w + u, outputs=z + y, name="P")
     loop = LoopModel([G], [block], w, z, name="P")
     goal = Gain("||T_zw||_inf", w, z, 1.0, role="soft")
     param = Parametrization([block])
