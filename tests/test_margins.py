@@ -192,3 +192,19 @@ def test_bad_input():
         mg.disk_gains(-1.0)
     with pytest.raises(ValueError, match="square"):
         mg.multiloop_margin(P)
+
+
+def test_margins_refuse_what_they_cannot_treat():
+    """Non-finite loops (a LinAlgError before), a NaN skew (a TypeError from the peak refinement before),
+    discrete-time loops and objects that are not systems end in a message naming the problem."""
+    disk_margin, loop_margins = mg.disk_margin, mg.loop_margins
+    L = ct.tf([2.0], [1.0, 1.0, 0.0])
+    with pytest.raises(ValueError, match="non-finite"):
+        disk_margin(ct.ss([[np.nan]], [[1.0]], [[1.0]], [[0.0]]))
+    with pytest.raises(ValueError, match="skew = nan must be a finite number"):
+        disk_margin(L, skew=float("nan"))
+    with pytest.raises(ValueError, match="continuous-time loops only"):
+        loop_margins(ct.tf([0.5], [1.0, -0.5], 0.1))
+    with pytest.raises(TypeError, match="got a ndarray"):
+        disk_margin(np.eye(2))
+    assert disk_margin(L, skew=5).alpha > 0

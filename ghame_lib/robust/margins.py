@@ -274,12 +274,22 @@ def margin_from_alpha(alpha, w, skew=0.0, alpha_upper=None, stable=True, factors
 # --------------------------------------------------------------------------
 # state-space numerics (numpy only)
 # --------------------------------------------------------------------------
-def _matrices(sys):
+def _matrices(sys, skew: float = 0.0):
+    """The loop's ``(A, B, C, D)``, refusing what the margins cannot treat: a discrete-time or
+    non-finite loop, a skew that is not a finite number."""
+    if not isinstance(sys, (ct.StateSpace, ct.TransferFunction)):
+        raise TypeError(f"expected a control.StateSpace or TransferFunction loop, got a {type(sys).__name__}")
+    if isinstance(skew, bool) or not isinstance(skew, (int, float, np.integer, np.floating)) \
+            or not np.isfinite(skew):
+        raise ValueError(f"skew = {skew!r} must be a finite number")
     sys = ct.ss(sys)
     if sys.isdtime(strict=True):
         raise ValueError("disk margins are implemented for continuous-time loops only")
-    return (np.asarray(sys.A, float), np.asarray(sys.B, float),
+    mats = (np.asarray(sys.A, float), np.asarray(sys.B, float),
             np.asarray(sys.C, float), np.asarray(sys.D, float))
+    if not all(np.all(np.isfinite(m)) for m in mats):
+        raise ValueError("the loop has non-finite matrix entries (inf or NaN)")
+    return mats
 
 
 def closed_loop_poles(A, B, C, D):
@@ -626,7 +636,7 @@ def disk_margin(L, skew: float = 0.0, omega=None) -> DiskMargin:
     >>> round(dm.alpha, 2), round(dm.gain_margin_db, 2), round(dm.phase_margin_deg, 1)
     (0.46, 4.05, 25.8)
     """
-    A, B, C, D = _matrices(L)
+    A, B, C, D = _matrices(L, skew)
     if D.shape != (1, 1):
         raise ValueError(f"disk_margin needs a SISO loop, got {D.shape[0]} outputs x {D.shape[1]} inputs; "
                          "use loop_margins or multiloop_margin for MIMO loops")
@@ -664,7 +674,7 @@ def loop_margins(L, skew: float = 0.0, omega=None) -> dict:
     dict
         Output name of each channel -> :class:`DiskMargin`.
     """
-    A, B, C, D = _matrices(L)
+    A, B, C, D = _matrices(L, skew)
     _check_square(D, "loop")
     stable = bool(np.all(closed_loop_poles(A, B, C, D).real < -1e-9))
     grid = _grid(omega)
@@ -701,7 +711,7 @@ def multiloop_margin(L, skew: float = 0.0, omega=None, lower_bound: bool = True)
     DiskMargin
         Zero margin when the nominal closed loop is unstable.
     """
-    A, B, C, D = _matrices(L)
+    A, B, C, D = _matrices(L, skew)
     a, au, w, stable, factors = multiloop_alpha(A, B, C, D, skew, _grid(omega), lower_bound)
     return margin_from_alpha(a, w, skew, au if lower_bound else a, stable, factors)
 
