@@ -186,3 +186,18 @@ def test_ss_structures(structure, n_a):
     np.testing.assert_allclose(b.dfreqresp(p, W), _fd(b, p), rtol=1e-5, atol=1e-6)
     with pytest.raises(ValueError, match="structure"):
         TunableSS("K", "a", "c", order=2, structure="modal")
+
+
+def test_block_signals_and_order_are_checked():
+    """No signals, a repeated signal or a non-integer order are refused by name (before: accepted,
+    or numpy's 'negative dimensions are not allowed')."""
+    with pytest.raises(ValueError, match=r"block 'K': inputs = \[\] must be a signal name"):
+        TunableGain("K", [], ["u"])
+    with pytest.raises(ValueError, match=r"block 'K': inputs \['e', 'e'\] repeat a name"):
+        TunableGain("K", ["e", "e"], ["u"])
+    with pytest.raises(ValueError, match="block 'F': outputs = None"):
+        TunableTF("F", "e", None, num=[1.0], den=[1.0, 1.0])
+    for order in (-1, 1.5, True):
+        with pytest.raises(ValueError, match=f"order = {order!r} must be an integer >= 0"):
+            TunableSS("K", "y", "u", order=order)
+    assert TunableSS("K", "y", "u", order=np.int64(2)).order == 2

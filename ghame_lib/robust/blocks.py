@@ -31,10 +31,14 @@ import numpy as np
 import scipy.linalg as sla
 
 
-def _names(x, default):
-    if x is None:
-        return list(default)
-    return [x] if isinstance(x, str) else list(x)
+def _signals(block, what, x):
+    """Signal names of a block's ``what`` (inputs or outputs): one name or a list of distinct names."""
+    names = [x] if isinstance(x, str) else list(x) if x is not None else []
+    if not names or not all(isinstance(n, str) and n for n in names):
+        raise ValueError(f"block {block!r}: {what} = {x!r} must be a signal name or a list of them")
+    if len(set(names)) != len(names):
+        raise ValueError(f"block {block!r}: {what} {names} repeat a name")
+    return names
 
 
 class Block:
@@ -124,7 +128,7 @@ class TunableGain(Block):
 
     def __init__(self, name, inputs, outputs, value=0.0, free=True):
         self.name = name
-        self.inputs, self.outputs = _names(inputs, []), _names(outputs, [])
+        self.inputs, self.outputs = _signals(name, "inputs", inputs), _signals(name, "outputs", outputs)
         ny, nu = len(self.outputs), len(self.inputs)
         self.shape = (ny, nu)
         self._all0 = np.broadcast_to(np.asarray(value, dtype=float), self.shape).reshape(-1).copy()
@@ -184,7 +188,7 @@ class TunableTF(Block):
 
     def __init__(self, name, input, output, num, den, num_free=None, den_free=None):
         self.name = name
-        self.inputs, self.outputs = _names(input, []), _names(output, [])
+        self.inputs, self.outputs = _signals(name, "inputs", input), _signals(name, "outputs", output)
         if len(self.inputs) != 1 or len(self.outputs) != 1:
             raise ValueError(f"TunableTF {name!r} is SISO: one input and one output signal")
         num = np.atleast_1d(np.asarray(num, dtype=float))
@@ -291,7 +295,9 @@ class TunableSS(Block):
 
     def __init__(self, name, inputs, outputs, order, initial=None, feedthrough=True, structure="full"):
         self.name = name
-        self.inputs, self.outputs = _names(inputs, []), _names(outputs, [])
+        self.inputs, self.outputs = _signals(name, "inputs", inputs), _signals(name, "outputs", outputs)
+        if isinstance(order, bool) or not isinstance(order, (int, np.integer)) or order < 0:
+            raise ValueError(f"TunableSS {name!r}: order = {order!r} must be an integer >= 0")
         n, nu, ny = int(order), len(self.inputs), len(self.outputs)
         self.order, self._dims = n, (n, nu, ny)
         if structure not in ("full", "tridiag", "companion"):
@@ -432,7 +438,7 @@ class TunablePID(Block):
     def __init__(self, name, input, output, type: str = "PID", kp: float = 0.0, ki: float = 0.0,
                  kd: float = 0.0, n: float = 10.0, free=None, lower=None, upper=None):
         self.name = name
-        self.inputs, self.outputs = _names(input, []), _names(output, [])
+        self.inputs, self.outputs = _signals(name, "inputs", input), _signals(name, "outputs", output)
         if len(self.inputs) != 1 or len(self.outputs) != 1:
             raise ValueError(f"TunablePID {name!r} is SISO: one input and one output signal")
         if type not in _PID_TYPES:
@@ -556,7 +562,7 @@ class TunablePID2(Block):
                  kd: float = 0.0, n: float = 10.0, b: float = 1.0, c: float = 1.0, free=None,
                  lower=None, upper=None):
         self.name = name
-        self.inputs, self.outputs = _names(inputs, []), _names(output, [])
+        self.inputs, self.outputs = _signals(name, "inputs", inputs), _signals(name, "outputs", output)
         if len(self.inputs) != 2 or len(self.outputs) != 1:
             raise ValueError(f"TunablePID2 {name!r} has two inputs (reference, measurement) and one output")
         if type not in ("PI", "PID"):
@@ -712,7 +718,7 @@ class TunableSurface(Block):
 
     def __init__(self, name, inputs, outputs, basis, points, value=0.0, free=True):
         self.name = name
-        self.inputs, self.outputs = _names(inputs, []), _names(outputs, [])
+        self.inputs, self.outputs = _signals(name, "inputs", inputs), _signals(name, "outputs", outputs)
         self.basis = basis
         self.points = list(points)
         if not self.points:
