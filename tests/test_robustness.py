@@ -116,3 +116,24 @@ def test_multiloop_disk_margin_against_samples(loops):
         a_up = multiloop_alpha(*ul.loops["io"].matrices(d), 0.0, lower_bound=True)[1]
         assert r.lower <= a_up * (1 + 1e-9)
     assert r.upper == pytest.approx(multiloop_alpha(*ul.loops["io"].matrices(r.worst_parameters), 0.0)[1], rel=1e-9)
+
+
+def test_analyses_refuse_what_they_cannot_bound():
+    """A plain (certain) system, a NaN gap, a non-positive time budget or k_max end in a message
+    naming the argument (before: AttributeError, numpy's 'array must not contain infs or NaNs', or a
+    result 'guaranteed' above k_max = 0)."""
+    unc = UncertainSS.from_function(lambda v: ct.ss([[-v["a"]]], [[1.0]], [[1.0]], [[0.0]]),
+                                    [UReal("a", 1.0, percent=50)])
+    with pytest.raises(TypeError, match="expected an uncertain system .* got a StateSpace"):
+        worst_case_gain(unc.nominal)
+    with pytest.raises(TypeError, match="expected an uncertain system"):
+        worst_case_disk_margin(unc.nominal)
+    with pytest.raises(ValueError, match="gap = nan must be a finite number >= 0"):
+        worst_case_gain(unc, gap=float("nan"))
+    with pytest.raises(ValueError, match="time_budget_s = 0 must be a finite number > 0"):
+        worst_case_gain(unc, time_budget_s=0)
+    with pytest.raises(ValueError, match="max_boxes = 0 must be an integer >= 1"):
+        robust_stability(unc, max_boxes=0)
+    with pytest.raises(ValueError, match="k_max = 0 must be a finite number > 0"):
+        robust_stability(unc, k_max=0)
+    assert worst_case_gain(unc, time_budget_s=5).lower == pytest.approx(2.0)

@@ -73,3 +73,17 @@ def test_out_of_box_values_raise():
         unc.at({"k": 6.0})
     with pytest.raises(KeyError, match="unknown"):
         unc.at({"m": 1.0})
+
+
+def test_from_function_refuses_models_it_cannot_probe():
+    """The function must return a finite continuous-time StateSpace (before: an AttributeError for a
+    number or a transfer function, and a NaN model was accepted)."""
+    a = [UReal("a", 1.0, percent=50)]
+    with pytest.raises(TypeError, match="must be a control.StateSpace .* got a int"):
+        UncertainSS.from_function(lambda v: 3, a)
+    with pytest.raises(TypeError, match="got a TransferFunction"):
+        UncertainSS.from_function(lambda v: ct.tf([1.0], [1.0, v["a"]]), a)
+    with pytest.raises(ValueError, match="non-finite"):
+        UncertainSS.from_function(lambda v: ct.ss([[np.nan]], [[1.0]], [[1.0]], [[0.0]]), a)
+    with pytest.raises(ValueError, match="discrete-time"):
+        UncertainSS.from_function(lambda v: ct.ss([[-0.5 * v["a"]]], [[1.0]], [[1.0]], [[0.0]], 0.1), a)

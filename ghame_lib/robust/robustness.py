@@ -107,7 +107,12 @@ class _Problem:
     """An affine model and a transform of its LFT (feedback, channel selection, offset)."""
 
     def __init__(self, unc, transform=None):
+        if not (hasattr(unc, "n_parameters") and hasattr(unc, "matrices")):
+            raise TypeError(f"expected an uncertain system (ghame_lib.uncertainty.UncertainSS, or anything with "
+                            f"n_parameters and matrices(delta)), got a {type(unc).__name__}")
         self.S0, self.n, self.terms = affine_terms(unc)
+        if not np.all(np.isfinite(self.S0)) or not all(np.all(np.isfinite(t)) for t in self.terms):
+            raise ValueError("the uncertain system has non-finite matrix entries (inf or NaN) over its box")
         self.p = len(self.terms)
         self.names = tuple(getattr(unc, "names", [f"p{k}" for k in range(self.p)]))
         self.transform = transform or (lambda lft: lft)
@@ -125,6 +130,17 @@ class _Problem:
 
     def real_blocks(self, scaled):
         return [Block.real(r, scaled) for r in self.repeats if r > 0]
+
+
+def _check_budget(gap, time_budget_s, max_boxes):
+    """The branch-and-bound settings every analysis takes: a gap >= 0, a positive time budget [s], a
+    positive box count."""
+    for name, v, ok in (("gap", gap, lambda v: v >= 0), ("time_budget_s", time_budget_s, lambda v: v > 0)):
+        if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)) or not np.isfinite(v) \
+                or not ok(v):
+            raise ValueError(f"{name} = {v!r} must be a finite number " + (">= 0" if name == "gap" else "> 0"))
+    if isinstance(max_boxes, bool) or not isinstance(max_boxes, (int, np.integer)) or max_boxes < 1:
+        raise ValueError(f"max_boxes = {max_boxes!r} must be an integer >= 1")
 
 
 _ROOT_SCALINGS = 80
@@ -302,6 +318,7 @@ def worst_case_gain(unc, transform=None, gap: float = 0.01, time_budget_s: float
     (1.0, True, array([-1.]))
     """
     t0 = time.perf_counter()
+    _check_budget(gap, time_budget_s, max_boxes)
     prob = _Problem(unc, transform)
     lo, up, d, w, boxes, cf, reached = _bnb_gain(prob, _hinf_value(prob), gap, time_budget_s, max_boxes)
     g = up / lo - 1.0 if lo > 0 and np.isfinite(up) else math.inf
@@ -368,6 +385,7 @@ def worst_case_disk_margin(unc_loop, loop=0, skew: float = 0.0, gap: float = 0.0
     def transform(lft):
         return lft.feedback().select([loop], [loop]).add_feedthrough([[offset]])
 
+    _check_budget(gap, time_budget_s, max_boxes)
     prob = _Problem(unc_loop, transform)
     value_at = _hinf_value(prob)
     bnb = _bnb_gain(prob, value_at, gap, time_budget_s, max_boxes)
@@ -440,6 +458,7 @@ def worst_case_multiloop_disk_margin(unc_loop, skew: float = 0.0, gap: float = 0
     def transform(lft):
         return lft.feedback().add_feedthrough(offset * np.eye(nch))
 
+    _check_budget(gap, time_budget_s, max_boxes)
     prob = _Problem(unc_loop, transform)
 
     def value_at(d):
@@ -554,6 +573,10 @@ def robust_stability(unc, feedback: bool = True, gap: float = 0.02, k_max: float
     (2.0, True)
     """
     t0 = time.perf_counter()
+    _check_budget(gap, time_budget_s, max_boxes)
+    if isinstance(k_max, bool) or not isinstance(k_max, (int, float, np.integer, np.floating)) \
+            or not np.isfinite(k_max) or k_max <= 0:
+        raise ValueError(f"k_max = {k_max!r} must be a finite number > 0")
     prob = _Problem(unc, (lambda lft: lft.feedback()) if feedback else None)
     p = prob.p
     if not _stable(prob.full.A):
