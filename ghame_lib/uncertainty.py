@@ -21,6 +21,7 @@ import control as ct
 import numpy as np
 
 from ghame_lib.robust.affine import AffineMatrices
+from ghame_lib.robust.hinf import check_system
 
 
 @dataclass(frozen=True)
@@ -100,13 +101,9 @@ def _matrices(sys: ct.StateSpace):
     """``(A, B, C, D)`` of a continuous-time system with finite matrices (anything else is refused)."""
     if not isinstance(sys, ct.StateSpace):
         raise TypeError(f"the model must be a control.StateSpace (use control.ss), got a {type(sys).__name__}")
-    if ct.isdtime(sys, strict=True):
-        raise ValueError(f"the model is discrete-time (dt = {sys.dt}); uncertain models are continuous-time")
-    mats = (np.asarray(sys.A, float), np.asarray(sys.B, float),
+    check_system(sys, "the model")
+    return (np.asarray(sys.A, float), np.asarray(sys.B, float),
             np.asarray(sys.C, float), np.asarray(sys.D, float))
-    if not all(np.all(np.isfinite(m)) for m in mats):
-        raise ValueError("the model has non-finite matrix entries (inf or NaN)")
-    return mats
 
 
 def _names(sys: ct.StateSpace):

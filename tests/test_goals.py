@@ -422,3 +422,37 @@ def test_complementary_sensitivity_measured_after_the_injection():
     after = ComplementarySensitivity("T_a", "d", "u_p", 1.0, measured="after").gamma(
         loop.closed_loop([[-1.0]], inputs="d", outputs="u_p"))[0]
     assert abs(before - 2 ** -0.5) < 1e-9 and abs(after - 2 ** -0.5) < 1e-9
+
+
+def test_goal_arguments_are_checked_before_any_conversion():
+    """A NaN transfer function made slycot's tf-to-ss conversion (td04ad) spin forever: bounds and
+    reference models are checked first.  Discrete-time, infinite, string bounds and goals without
+    signals are refused by name too."""
+    import signal
+
+    from ghame_lib.robust.loops import LoopModel
+
+    def _stuck(*_):
+        raise AssertionError("no answer within 20 s")
+
+    old = signal.signal(signal.SIGALRM, _stuck)
+    signal.alarm(20)
+    try:
+        with pytest.raises(ValueError, match="goal 'T': the reference model has non-finite coefficients"):
+            StepTracking("T", "r", "y", ct.tf([np.nan], [1.0, 1.0]), 0.1)
+        with pytest.raises(ValueError, match="goal 'T': the bound has non-finite coefficients"):
+            Gain("T", "r", "y", ct.tf([np.nan, 1.0], [1.0, 0.5]))
+        with pytest.raises(ValueError, match="loop 'loop': system 'G' has non-finite coefficients"):
+            LoopModel([ct.tf([np.nan], [1.0, 1.0], inputs="u", outputs="y", name="G")], [], ["u"], ["y"])
+    finally:
+        signal.alarm(0)
+        signal.signal(signal.SIGALRM, old)
+    with pytest.raises(ValueError, match="goal 'T': the bound is discrete-time"):
+        Gain("T", "r", "y", ct.tf([1.0, 1.0], [1.0, 0.5], 0.1))
+    with pytest.raises(ValueError, match="bound = inf must be positive and finite"):
+        Gain("T", "r", "y", float("inf"))
+    with pytest.raises(TypeError, match="got a str"):
+        Gain("T", "r", "y", "2")
+    with pytest.raises(ValueError, match=r"goal 'T': signals \[\] must be a name"):
+        Gain("T", [], "y", 1.0)
+    assert Gain("T", "r", "y", np.float64(2.0)).bound_mag([1.0])[0] == pytest.approx(2.0)

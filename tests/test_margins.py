@@ -203,7 +203,7 @@ def test_margins_refuse_what_they_cannot_treat():
         disk_margin(ct.ss([[np.nan]], [[1.0]], [[1.0]], [[0.0]]))
     with pytest.raises(ValueError, match="skew = nan must be a finite number"):
         disk_margin(L, skew=float("nan"))
-    with pytest.raises(ValueError, match="continuous-time loops only"):
+    with pytest.raises(ValueError, match="the loop is discrete-time"):
         loop_margins(ct.tf([0.5], [1.0, -0.5], 0.1))
     with pytest.raises(TypeError, match="got a ndarray"):
         disk_margin(np.eye(2))

@@ -42,11 +42,15 @@ import control as ct
 import numpy as np
 import scipy.linalg as sla
 
-from ghame_lib.robust.hinf import freqresp, linf_norm, sigma_max, ss_matrices
+from ghame_lib.robust.hinf import check_system, freqresp, linf_norm, sigma_max, ss_matrices
 
 
-def _names(x):
-    return [x] if isinstance(x, str) else list(x)
+def _names(x, goal):
+    """The signals of goal ``goal``: one name or a non-empty list of distinct names."""
+    names = [x] if isinstance(x, str) else list(x) if x is not None else []
+    if not names or not all(isinstance(n, str) and n for n in names) or len(set(names)) != len(names):
+        raise ValueError(f"goal {goal!r}: signals {x!r} must be a name or a non-empty list of distinct names")
+    return names
 
 
 def _check_role(role):
@@ -114,14 +118,16 @@ class Gain(Goal):
 
     def __init__(self, name, input, output, bound, role="hard", models=None, band=None):
         self.name = name
-        self.inputs, self.outputs = _names(input), _names(output)
+        self.inputs, self.outputs = _names(input, name), _names(output, name)
         self.role = _check_role(role)
         self.models = None if models is None else [int(m) for m in models]
         self.band = _check_band(name, band)
-        if np.isscalar(bound):
-            if not bound > 0:
-                raise ValueError(f"goal {name!r}: bound = {bound} must be positive")
+        if (isinstance(bound, (int, float, np.integer, np.floating, np.ndarray)) and np.ndim(bound) == 0
+                and not isinstance(bound, bool)):
+            if not 0 < float(bound) < np.inf:
+                raise ValueError(f"goal {name!r}: bound = {bound} must be positive and finite")
             bound = ct.tf([float(bound)], [1.0])
+        check_system(bound, f"goal {name!r}: the bound")
         bound = ct.tf(bound)
         if bound.ninputs != 1 or bound.noutputs != 1:
             raise ValueError(f"goal {name!r}: the bound must be SISO")
@@ -465,7 +471,7 @@ class StepTracking(Goal):
     def __init__(self, name, input, output, reference, relgap, horizon_s: float = 10.0,
                  role="hard", models=None):
         self.name = name
-        self.inputs, self.outputs = _names(input), _names(output)
+        self.inputs, self.outputs = _names(input, name), _names(output, name)
         if len(self.inputs) != 1 or len(self.outputs) != 1:
             raise ValueError(f"goal {name!r}: StepTracking is SISO")
         self.role = _check_role(role)
@@ -475,6 +481,7 @@ class StepTracking(Goal):
         if not horizon_s > 0:
             raise ValueError(f"goal {name!r}: horizon_s = {horizon_s} must be positive")
         self.relgap, self.horizon_s = float(relgap), float(horizon_s)
+        check_system(reference, f"goal {name!r}: the reference model")
         self.reference = ct.ss(reference)
         self.ref = ss_matrices(self.reference)
         if self.ref[0].size and np.max(np.linalg.eigvals(self.ref[0]).real) >= 0:
@@ -542,7 +549,7 @@ class _LoopPointGain(Gain):
         self.offset = self.offsets[self.measured]
 
     def _init_point(self, name, input, output, measured):
-        ins, outs = _names(input), _names(output)
+        ins, outs = _names(input, name), _names(output, name)
         if len(ins) != len(outs):
             raise ValueError(f"goal {name!r}: a loop opening has as many inputs as outputs, got "
                              f"{len(ins)} and {len(outs)}")
@@ -717,7 +724,7 @@ class Margins(_LoopPointGain):
             self.scaling_mode, scaling = "optimal", None
         elif scaling is not None:
             scaling = np.asarray(scaling, float).reshape(-1)
-            if scaling.size != len(_names(input)) or not np.all(scaling > 0):
+            if scaling.size != len(_names(input, name)) or not np.all(scaling > 0):
                 raise ValueError(f"goal {name!r}: scaling needs one positive entry per channel")
         self.scaling = scaling
         self.gain_margin_db, self.phase_margin_deg = float(gain_margin_db), float(phase_margin_deg)
@@ -1107,7 +1114,7 @@ class LoopShape(list):
                  role="soft", models=None, band=None):
         from ghame_lib.robust import weights as wts
         super().__init__()
-        ins, outs = _names(input), _names(output)
+        ins, outs = _names(input, name), _names(output, name)
         if isinstance(crosstol, bool) or not np.isscalar(crosstol) or not (np.isfinite(crosstol) and crosstol > 0):
             raise ValueError(f"goal {name!r}: crosstol = {crosstol!r} must be a positive number of decades")
         self.name, self.crosstol = name, float(crosstol)
@@ -1472,7 +1479,7 @@ class Variance(Goal):
 
     def __init__(self, name, input, output, max_amplification: float, role="hard", models=None):
         self.name = name
-        self.inputs, self.outputs = _names(input), _names(output)
+        self.inputs, self.outputs = _names(input, name), _names(output, name)
         self.role = _check_role(role)
         self.models = None if models is None else [int(m) for m in models]
         if not max_amplification > 0:
@@ -1567,7 +1574,7 @@ class WeightedGain(Gain):
 
     def __init__(self, name, input, output, left=1.0, right=1.0, role="hard", models=None, band=None):
         self.name = name
-        self.inputs, self.outputs = _names(input), _names(output)
+        self.inputs, self.outputs = _names(input, name), _names(output, name)
         self.role = _check_role(role)
         self.models = None if models is None else [int(m) for m in models]
         self.band = _check_band(name, band)
@@ -1664,7 +1671,7 @@ class Overshoot(Gain):
     kind = "overshoot"
 
     def __init__(self, name, input, output, max_overshoot: float, role="hard", models=None):
-        if len(_names(input)) != 1 or len(_names(output)) != 1:
+        if len(_names(input, name)) != 1 or len(_names(output, name)) != 1:
             raise ValueError(f"goal {name!r}: Overshoot is SISO")
         self.max_overshoot = float(max_overshoot)
         super().__init__(name, input, output, overshoot_peak_gain(max_overshoot), role=role, models=models)

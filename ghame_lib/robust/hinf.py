@@ -85,20 +85,39 @@ def ss_matrices(sys):
             B = np.zeros((0, D.shape[1]))
             C = np.zeros((D.shape[0], 0))
         return A, B, C, D
-    if not isinstance(sys, (ct.StateSpace, ct.TransferFunction)):
-        raise TypeError(f"expected a control.StateSpace, TransferFunction or (A, B, C, D), got a "
-                        f"{type(sys).__name__}")
-    if ct.isdtime(sys, strict=True):
-        raise ValueError(f"the system is discrete-time (dt = {sys.dt}); these norms are for continuous-time "
-                         f"systems")
+    check_system(sys)
     s = ct.ss(sys)
-    out = (np.asarray(s.A, float).reshape(s.nstates, s.nstates),
-           np.asarray(s.B, float).reshape(s.nstates, s.ninputs),
-           np.asarray(s.C, float).reshape(s.noutputs, s.nstates),
-           np.asarray(s.D, float).reshape(s.noutputs, s.ninputs))
-    if not all(np.all(np.isfinite(m)) for m in out):
-        raise ValueError("the system has non-finite matrix entries (inf or NaN)")
-    return out
+    return (np.asarray(s.A, float).reshape(s.nstates, s.nstates),
+            np.asarray(s.B, float).reshape(s.nstates, s.ninputs),
+            np.asarray(s.C, float).reshape(s.noutputs, s.nstates),
+            np.asarray(s.D, float).reshape(s.noutputs, s.ninputs))
+
+
+def check_system(sys, what: str = "the system") -> None:
+    """Refuse what the toolkit's continuous-time analyses cannot treat, naming it ``what``.
+
+    ``sys`` must be a ``control.StateSpace`` or ``TransferFunction``, continuous-time, with finite
+    coefficients.  The coefficients are checked before any conversion (slycot's ``td04ad``, which
+    converts a transfer function to a state space, does not return on a NaN coefficient).
+
+    Raises
+    ------
+    TypeError
+        For anything but a python-control system.
+    ValueError
+        For a discrete-time system or non-finite (inf, NaN) coefficients.
+    """
+    if isinstance(sys, ct.StateSpace):
+        coefs = (sys.A, sys.B, sys.C, sys.D)
+    elif isinstance(sys, ct.TransferFunction):
+        coefs = [c for part in (sys.num, sys.den) for row in part for c in row]
+    else:
+        raise TypeError(f"{what} must be a control.StateSpace or TransferFunction, got a {type(sys).__name__}")
+    if ct.isdtime(sys, strict=True):
+        raise ValueError(f"{what} is discrete-time (dt = {sys.dt}); the toolkit works in continuous time "
+                         f"(convert it, e.g. with d2c)")
+    if not all(np.all(np.isfinite(np.asarray(c, float))) for c in coefs):
+        raise ValueError(f"{what} has non-finite coefficients (inf or NaN)")
 
 
 def freqresp(A, B, C, D, omega) -> np.ndarray:

@@ -28,6 +28,7 @@ import control as ct
 import numpy as np
 
 from ghame_lib.robust.affine import AffineMatrices
+from ghame_lib.robust.hinf import check_system
 
 
 def _is_uncertain(sys) -> bool:
@@ -126,16 +127,8 @@ class LoopModel:
         produced, consumed = set(), set()
         for s in systems:
             label = getattr(s, "name", None) or type(s).__name__
-            if not hasattr(s, "dt"):
-                raise TypeError(f"loop {self.name!r}: system {label!r} is a {type(s).__name__}; expected a "
-                                f"control.StateSpace or TransferFunction (or an uncertain system)")
-            if ct.isdtime(s, strict=True):
-                raise ValueError(f"loop {self.name!r}: system {label!r} is discrete-time (dt = {s.dt}); the "
-                                 f"tuner works in continuous time (convert it, e.g. with d2c)")
+            check_system(s, f"loop {self.name!r}: system {label!r}")
             ss_ = ct.ss(s)
-            if not all(np.all(np.isfinite(np.asarray(m, float))) for m in (ss_.A, ss_.B, ss_.C, ss_.D)):
-                raise ValueError(f"loop {self.name!r}: system {label!r} has non-finite matrix entries "
-                                 f"(inf or NaN)")
             produced.update(ss_.output_labels)
             consumed.update((label, i) for i in ss_.input_labels)
         inputs = {i for _, i in consumed}

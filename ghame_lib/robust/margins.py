@@ -38,7 +38,7 @@ import control as ct
 import numpy as np
 from scipy.optimize import minimize, minimize_scalar
 
-from ghame_lib.robust.hinf import freqresp
+from ghame_lib.robust.hinf import check_system, freqresp
 
 try:  # SLICOT through slycot: mu upper bound
     from slycot import ab13md as _ab13md
@@ -277,19 +277,13 @@ def margin_from_alpha(alpha, w, skew=0.0, alpha_upper=None, stable=True, factors
 def _matrices(sys, skew: float = 0.0):
     """The loop's ``(A, B, C, D)``, refusing what the margins cannot treat: a discrete-time or
     non-finite loop, a skew that is not a finite number."""
-    if not isinstance(sys, (ct.StateSpace, ct.TransferFunction)):
-        raise TypeError(f"expected a control.StateSpace or TransferFunction loop, got a {type(sys).__name__}")
+    check_system(sys, "the loop")
     if isinstance(skew, bool) or not isinstance(skew, (int, float, np.integer, np.floating)) \
             or not np.isfinite(skew):
         raise ValueError(f"skew = {skew!r} must be a finite number")
     sys = ct.ss(sys)
-    if sys.isdtime(strict=True):
-        raise ValueError("disk margins are implemented for continuous-time loops only")
-    mats = (np.asarray(sys.A, float), np.asarray(sys.B, float),
+    return (np.asarray(sys.A, float), np.asarray(sys.B, float),
             np.asarray(sys.C, float), np.asarray(sys.D, float))
-    if not all(np.all(np.isfinite(m)) for m in mats):
-        raise ValueError("the loop has non-finite matrix entries (inf or NaN)")
-    return mats
 
 
 def closed_loop_poles(A, B, C, D):
