@@ -81,3 +81,11 @@ def test_errors():
         loop_at_channel(loopsens(P, K).Lo, "alpha")
     with pytest.raises(ValueError, match="square"):
         loop_at_channel(P, 0)
+
+
+def test_loopsens_refuses_discrete_and_non_finite_loops():
+    """Its stability test is a continuous-time one: a discrete loop was analysed as if continuous."""
+    with pytest.raises(ValueError, match="the plant is discrete-time"):
+        loopsens(ct.tf([1.0], [1.0, 0.5], 0.1), ct.tf([1.0], [1.0]))
+    with pytest.raises(ValueError, match="the controller has non-finite coefficients"):
+        loopsens(ct.tf([1.0], [1.0, 1.0]), ct.ss([], [], [], [[np.nan]]))

@@ -118,3 +118,16 @@ def test_frequency_certificate_of_a_lightly_damped_peak():
     assert exact <= cert.level <= exact * 1.01
     bad = certify_frequencies(A, B, C, D, [Block.complex()], level=1.0, stop_above=40.0)
     assert not bad.complete
+
+
+def test_bounds_refuse_non_finite_matrices_and_empty_blocks():
+    """NaN entries gave 'SVD did not converge' or numpy's 'must not contain infs or NaNs'; a block of
+    size 0 was accepted."""
+    bad = np.full((2, 2), np.nan)
+    for f in (mu_upper_bound, mu_lower_bound):
+        with pytest.raises(ValueError, match="M has non-finite entries"):
+            f(bad, [Block.real(1), Block.complex()])
+    with pytest.raises(ValueError, match="a real block needs nz, nw >= 1"):
+        Block.real(0)
+    with pytest.raises(ValueError, match="kind = 'diag'"):
+        Block("diag", 1, 1)

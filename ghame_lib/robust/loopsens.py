@@ -29,6 +29,8 @@ from dataclasses import dataclass
 import control as ct
 import numpy as np
 
+from ghame_lib.robust.hinf import check_system
+
 __all__ = ["LoopSens", "loopsens", "loop_at_channel", "output_loop"]
 
 
@@ -91,6 +93,8 @@ def loopsens(P, C, tol: float = 1e-9) -> LoopSens:
     -------
     LoopSens
     """
+    check_system(P, "the plant")
+    check_system(C, "the controller")
     P, C = ct.ss(P), ct.ss(C)
     if C.ninputs != P.noutputs or C.noutputs != P.ninputs:
         raise ValueError(

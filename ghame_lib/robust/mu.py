@@ -97,6 +97,13 @@ class Block:
     nw: int = 1
     scaled: bool = True
 
+    def __post_init__(self):
+        if self.kind not in ("real", "complex", "full"):
+            raise ValueError(f"Block kind = {self.kind!r} must be 'real', 'complex' or 'full'")
+        if self.nz < 1 or self.nw < 1 or (self.kind == "real" and self.nz != self.nw):
+            raise ValueError(f"a {self.kind} block needs nz, nw >= 1 (equal for a repeated real scalar), "
+                             f"got {self.nz} x {self.nw}")
+
     @staticmethod
     def real(r: int = 1, scaled: bool = True) -> "Block":
         return Block("real", int(r), int(r), scaled)
@@ -493,7 +500,15 @@ def mu_upper_bound(M, blocks, x0=None) -> float:
     0.5
     """
     blocks = [Block(b.kind, b.nz, b.nw, True) for b in blocks]
-    return skewed_mu_upper(M, blocks, x0).value
+    return skewed_mu_upper(_finite_matrix(M), blocks, x0).value
+
+
+def _finite_matrix(M):
+    """``M`` as a complex array, refusing inf and NaN entries (a bound of them means nothing)."""
+    M = np.atleast_2d(np.asarray(M, complex))
+    if not np.all(np.isfinite(M)):
+        raise ValueError("M has non-finite entries (inf or NaN)")
+    return M
 
 
 # --------------------------------------------------------------------------
@@ -550,7 +565,7 @@ def mu_lower_bound(M, blocks, n_starts: int = 20, seed: int = 0, newton_steps: i
     >>> round(v, 6)
     3.0
     """
-    M = np.atleast_2d(np.asarray(M, complex))
+    M = _finite_matrix(M)
     sl, nz, nw = _offsets(blocks)
     if M.shape != (nz, nw):
         raise ValueError(f"M is {M.shape}, the structure needs {nz} x {nw}")
