@@ -361,12 +361,14 @@ def test_hinfstruct_non_integer_counts_and_order():
 
 # A block whose inputs/outputs do not match nmeas/ncon would be wired to the wrong signals (or
 # crash inside python-control's interconnect); it must raise ValueError before tuning.
-@pytest.mark.parametrize("inputs, outputs", [(["a", "b"], ["c"]), (["a"], ["c", "d"]), ([], ["c"])])
+@pytest.mark.parametrize("inputs, outputs", [(["a", "b"], ["c"]), (["a"], ["c", "d"])])
 def test_hinfstruct_block_with_wrong_size(inputs, outputs):
     p = compleib.load("NN2")
     blk = TunableGain("K", inputs, outputs)
     with pytest.raises(ValueError, match="input|output"):
         hinfstruct(p.plant(), p.ny, p.nu, block=blk, starts=1)
+    with pytest.raises(ValueError, match=r"block 'K': inputs = \[\] must be a signal name"):
+        TunableGain("K", [], outputs)            # a block without inputs is refused when it is made
 
 
 # hinfstruct names the plant's signals w0.., z0.., y0.., u0.. internally and uses the block's own

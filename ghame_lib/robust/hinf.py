@@ -100,6 +100,13 @@ def check_system(sys, what: str = "the system") -> None:
     coefficients.  The coefficients are checked before any conversion (slycot's ``td04ad``, which
     converts a transfer function to a state space, does not return on a NaN coefficient).
 
+    Parameters
+    ----------
+    sys : object
+        The system to check.
+    what : str
+        How the messages name it (e.g. ``"goal 'T': the bound"``).
+
     Raises
     ------
     TypeError
