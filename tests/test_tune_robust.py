@@ -411,3 +411,42 @@ def test_first_order_controller_not_worse_than_static():
     bound = compleib.full_order_bound(p)
     if bound.get("gamma") is not None:
         assert r.gamma >= bound["gamma"] * (1 - 1e-6)
+
+
+# A plant that every random start fails to stabilise with a third-order controller (it has the
+# third-order observer-based one): before, hinfstruct raised "no start could be stabilised".
+_HARD = ct.ss([[-0.672, 0.396, -1.343], [0.267, 1.501, 0.446], [-0.59, 0.95, 1.951]],
+              [[-0.802, 0.436], [1.922, -2.017], [0.977, 0.148]],
+              [[1.513, -0.128, -2.164], [1.991, -1.159, 0.8]], [[-0.128, -0.04], [0.138, -0.546]])
+
+
+def test_hinfstruct_starts_from_an_observer_where_no_random_start_stabilises():
+    r = hinfstruct(_HARD, 1, 1, order=3, starts=3, seed=0)
+    assert r.stable and "observer-based stabilising controller" in r.tune_result.messages[0]
+    T = _HARD.lft(ct.ss(r.K), 1, 1)                     # rebuilt by python-control: u = K y
+    assert np.max(np.linalg.eigvals(T.A).real) < 0
+    assert r.gamma == pytest.approx(ct.norm(T, "inf"), rel=1e-6)
+    with pytest.raises(RuntimeError, match="P can be stabilised .* by a controller of its order 3"):
+        hinfstruct(_HARD, 1, 1, order=0, starts=3, seed=0)
+    unreachable = ct.ss([[1.0, 0.0], [0.0, -1.0]], [[0.0, 0.0], [1.0, 1.0]], np.eye(2), np.zeros((2, 2)))
+    with pytest.raises(RuntimeError, match="no controller can stabilise P: its unstable mode.* 1 not "
+                                           "controllable from u"):
+        hinfstruct(unreachable, 1, 1, order=2, starts=2)
+
+
+def test_observer_controller_stabilises_random_plants():
+    """The separation principle, on 20 seeded plants with unstable modes and a feedthrough D22."""
+    from ghame_lib.robust.observer import observer_controller, unstabilisable_modes
+
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        n, nu, ny = rng.integers(1, 6), rng.integers(1, 3), rng.integers(1, 3)
+        A, B2, C2 = rng.standard_normal((n, n)) + 0.5 * np.eye(n), rng.standard_normal((n, nu)), \
+            rng.standard_normal((ny, n))
+        D22 = 0.3 * rng.standard_normal((ny, nu))
+        assert unstabilisable_modes(A, B2, C2) == []
+        Ak, Bk, Ck, Dk = observer_controller(A, B2, C2, D22, order=n + 1)
+        K = ct.ss(Ak, Bk, Ck, Dk)
+        G = ct.ss(A, B2, C2, D22)
+        cl = ct.feedback(G, K, sign=1)                   # u = K y
+        assert np.max(np.linalg.eigvals(cl.A).real) < 0

@@ -1,8 +1,8 @@
 """A small structured H-infinity toolkit (nothing vehicle-specific).
 
 * :mod:`~ghame_lib.robust.weights` -- ``makeweight`` bounds (1st order and Butterworth N-th order);
-* :mod:`~ghame_lib.robust.hinf` -- exact H-infinity / L-infinity norms (Hamiltonian level sets) and
-  vectorised frequency responses;
+* :mod:`~ghame_lib.robust.hinf` -- exact H-infinity / L-infinity norms (Hamiltonian level sets),
+  vectorised frequency responses and the check of a system the toolkit can treat (``check_system``);
 * :mod:`~ghame_lib.robust.blocks` -- tunable gains, transfer functions, state-space blocks and PID
   controllers (one and two degrees of freedom), gains scheduled on a basis (tunable surfaces), and the
   parameter vector with equality ties and bounds;
@@ -13,6 +13,8 @@
 * :mod:`~ghame_lib.robust.refmodel` -- second-order reference models fitted to settling time/overshoot;
 * :mod:`~ghame_lib.robust.tune` -- the multi-objective, multi-model, uncertain structured tuner, and its
   standard-form entry ``hinfstruct(P, nmeas, ncon)``;
+* :mod:`~ghame_lib.robust.observer` -- observer-based stabilising controllers and the PBH test of which
+  unstable modes no controller can reach;
 * :mod:`~ghame_lib.robust.lft` -- LFT form of models affine in real parameters;
 * :mod:`~ghame_lib.robust.mu` -- mixed real/complex mu bounds and their certificate over all frequencies;
 * :mod:`~ghame_lib.robust.robustness` -- guaranteed robust stability, worst-case gain and worst-case disk

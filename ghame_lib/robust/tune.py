@@ -1122,7 +1122,9 @@ def hinfstruct(P, nmeas: int, ncon: int, *, order: int = 0, block=None, starts: 
         Numbers of measurements ``y`` and controls ``u``.
     order : int
         Order of a full state-space controller (0: a static gain ``u = K y``);
-        ignored when ``block`` is given.
+        ignored when ``block`` is given.  From the plant's order on, a plant that no start
+        stabilises is tuned from an observer-based stabilising controller instead
+        (:mod:`ghame_lib.robust.observer`; the result's ``messages`` say so).
     block : Block, optional
         A tunable block (:mod:`ghame_lib.robust.blocks`) with ``nmeas`` inputs
         and ``ncon`` outputs; its signal names are used for ``y`` and ``u``.
@@ -1132,11 +1134,18 @@ def hinfstruct(P, nmeas: int, ncon: int, *, order: int = 0, block=None, starts: 
     Returns
     -------
     HinfstructResult
+
+    Raises
+    ------
+    RuntimeError
+        When no start can be stabilised; the message names the unstable modes that no controller
+        can stabilise (not controllable from ``u`` or not observable from ``y``), if there are any.
     """
     import control as ct
 
     from ghame_lib.robust.blocks import Parametrization, TunableGain, TunableSS
     from ghame_lib.robust.loops import LoopModel
+    from ghame_lib.robust.observer import observer_controller, unstabilisable_modes
 
     if not isinstance(P, (ct.StateSpace, ct.TransferFunction)):
         raise TypeError(f"P must be a control.StateSpace or TransferFunction, got a {type(P).__name__}")
@@ -1148,6 +1157,7 @@ def hinfstruct(P, nmeas: int, ncon: int, *, order: int = 0, block=None, starts: 
     nmeas = _check_count("nmeas", nmeas, 1, P.noutputs - 1)
     ncon = _check_count("ncon", ncon, 1, P.ninputs - 1)
     nw, nz = P.ninputs - ncon, P.noutputs - nmeas
+    A, B2, C2, D22 = (np.asarray(m, float) for m in (P.A, P.B[:, nw:], P.C[nz:], P.D[nz:, nw:]))
     if block is None:
         order = _check_count("order", order, 0)
         y = [f"y{i}" for i in range(nmeas)]
@@ -1169,7 +1179,28 @@ def hinfstruct(P, nmeas: int, ncon: int, *, order: int = 0, block=None, starts: 
     loop = LoopModel([G], [block], w, z, name="P")
     goal = Gain("||T_zw||_inf", w, z, 1.0, role="soft")
     param = Parametrization([block])
-    res = tune([loop], [goal], param, starts=starts, seed=seed, executor=executor, progress=progress,
-               uncertainty=False, **options)
+    run = lambda **kw: tune([loop], [goal], param, seed=seed, executor=executor, progress=progress,  # noqa: E731
+                            uncertainty=False, **kw, **options)
+    try:
+        res = run(starts=starts)
+    except RuntimeError as exc:
+        if "no start could be stabilised" not in str(exc):
+            raise
+        modes = unstabilisable_modes(A, B2, C2)
+        if modes:
+            why = "; ".join((f"{lam.real:.4g}" if lam.imag == 0 else f"{lam.real:.4g}{lam.imag:+.4g}j") + f" {what}"
+                            for what, lam in modes)
+            raise RuntimeError(f"no controller can stabilise P: its unstable mode(s) {why}") from None
+        # every unstable mode is reachable: a controller of the plant's order or more starts from an
+        # observer-based stabilising one (the random starts have failed already)
+        start = observer_controller(A, B2, C2, D22, block.order) if isinstance(block, TunableSS) and \
+            block.structure == "full" and np.all(block.free_mask) else None
+        if start is None:
+            raise RuntimeError(f"{exc}. P can be stabilised (every unstable mode is controllable from u and "
+                               f"observable from y) by a controller of its order {A.shape[0]}: try more "
+                               f"starts or order >= {A.shape[0]}") from None
+        res = run(starts=1, x0=param.x_of(np.concatenate([m.ravel() for m in start])))
+        res.messages.insert(0, f"none of the {starts} starts could be stabilised; tuned from an "
+                               f"observer-based stabilising controller instead")
     return HinfstructResult(K=res.blocks[block.name], gamma=res.max_soft, stable=res.stable,
                             tune_result=res)
