@@ -450,3 +450,32 @@ def test_observer_controller_stabilises_random_plants():
         G = ct.ss(A, B2, C2, D22)
         cl = ct.feedback(G, K, sign=1)                   # u = K y
         assert np.max(np.linalg.eigvals(cl.A).real) < 0
+
+
+def _random_standard_plant(rng):
+    """A seeded random plant in standard form: 1-6 states (sometimes an integrator), 1-2 of each of
+    w, z, u, y, state matrices of scale 0.1, 1 or 10, a feedthrough half of the time."""
+    n, nw, nz, nu, ny = (int(rng.integers(lo, hi)) for lo, hi in ((1, 7), (1, 3), (1, 3), (1, 3), (1, 3)))
+    A = rng.standard_normal((n, n)) * rng.choice([0.1, 1, 10])
+    if rng.random() < 0.3:
+        A[0, 0] = 0.0
+    B, C = rng.standard_normal((n, nw + nu)), rng.standard_normal((nz + ny, n))
+    D = rng.standard_normal((nz + ny, nw + nu)) * (rng.random() < 0.5)
+    if rng.random() < 0.5:
+        D[nz:, nw:] = 0.0
+    return ct.ss(A, B, C, D), ny, nu, int(rng.integers(0, 3))
+
+
+def test_hinfstruct_on_random_plants():
+    """Anyone's plant: on the fast ones of 40 seeded random plants (static, first- and second-order
+    controllers), the returned gamma is the norm of the closed loop rebuilt by python-control and
+    computed by slycot's AB13DD, and the reported stability is that of its poles."""
+    rng = np.random.default_rng(0)
+    plants = [_random_standard_plant(rng) for _ in range(40)]
+    for i in (1, 6, 7, 8, 12, 17, 18, 25, 28, 30, 34, 35, 36, 37):
+        P, ny, nu, order = plants[i]
+        r = hinfstruct(P, ny, nu, order=order, starts=3, seed=i)
+        T = P.lft(ct.ss(r.K), nu, ny)
+        stable = T.nstates == 0 or bool(np.max(np.linalg.eigvals(T.A).real) < 0)
+        assert r.stable == stable, i
+        assert r.gamma == pytest.approx(ct.norm(T, "inf"), rel=1e-6, abs=1e-12), i
