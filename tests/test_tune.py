@@ -135,6 +135,16 @@ def test_problems_the_tuner_cannot_take_are_refused():
     with pytest.raises(ValueError, match=r"has the tunable blocks \['K'\], the parametrization \[\]"):
         tune([loop], [goal], Parametrization([]), starts=1, progress=False)
     assert tune([loop], [goal], Parametrization([K]), starts=2, progress=False).max_soft <= 1.0
+    from ghame_lib.robust.tune import evaluate
+
+    with pytest.raises(ValueError, match="x has 2 entries; the parametrization has 1 variables"):
+        evaluate([loop], [goal], Parametrization([K]), [1.0, 2.0])
+    with pytest.raises(ValueError, match="x0 has non-finite entries"):
+        tune([loop], [goal], Parametrization([K]), x0=[np.nan], starts=1, progress=False)
+    with pytest.raises(TypeError, match="min_decay = '1' must be a number"):
+        tune([loop], [goal], Parametrization([K]), starts=1, progress=False, min_decay="1")
+    with pytest.raises(TypeError, match="executor must be a concurrent.futures.Executor"):
+        tune([loop], [goal], Parametrization([K]), starts=2, progress=False, executor=3)
 
     A, B, C = np.array([[0.0, 1.0], [-2.0, -0.1]]), np.array([[0.0, 0.0], [1.0, 1.0]]), np.eye(2)
     with pytest.raises(ValueError, match="discrete-time"):

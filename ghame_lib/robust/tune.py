@@ -867,6 +867,27 @@ def _check_options(options):
     return dict(DEFAULTS, **options)
 
 
+def _check_x(param, x, name="x"):
+    """``x`` as a finite float vector of the parametrization's length."""
+    try:
+        v = np.asarray(x, float).reshape(-1)
+    except (TypeError, ValueError):
+        raise TypeError(f"{name} must be a vector of {param.n} numbers, got {x!r}") from None
+    if v.size != param.n:
+        raise ValueError(f"{name} has {v.size} entries; the parametrization has {param.n} variables")
+    if not np.all(np.isfinite(v)):
+        raise ValueError(f"{name} has non-finite entries (inf or NaN)")
+    return v
+
+
+def _check_min_decay(min_decay):
+    if isinstance(min_decay, bool) or not isinstance(min_decay, (int, float, np.integer, np.floating)):
+        raise TypeError(f"min_decay = {min_decay!r} must be a number")
+    if not np.isfinite(min_decay) or min_decay < 0:
+        raise ValueError(f"min_decay = {min_decay} must be a finite number >= 0")
+    return float(min_decay)
+
+
 def _check_count(name, value, lo, hi=None):
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
         raise TypeError(f"{name} = {value!r} must be an integer")
@@ -940,12 +961,14 @@ def tune(loops, goals, param, *, starts: int = 20, seed: int = 0, executor=None,
     elif isinstance(opts["start_slsqp_iter"], str) and opts["start_slsqp_iter"] == "auto":
         opts["start_slsqp_iter"] = min(opts["slsqp_iter"], max(15, 300 // starts))
     opts["start_slsqp_iter"] = _check_count("start_slsqp_iter", opts["start_slsqp_iter"], 1)
-    if not np.isfinite(min_decay) or min_decay < 0:
-        raise ValueError(f"min_decay = {min_decay} must be a finite number >= 0")
+    min_decay = _check_min_decay(min_decay)
+    if executor is not None and not callable(getattr(executor, "map", None)):
+        raise TypeError(f"executor must be a concurrent.futures.Executor (or have its map), got a "
+                        f"{type(executor).__name__}")
     ev = Evaluator(loops, goals, param, min_decay=min_decay)
     ss = np.random.SeedSequence(seed)
     rngs = [np.random.default_rng(s) for s in ss.spawn(starts)]
-    xs = [param.initial_x() if x0 is None else np.asarray(x0, float).reshape(param.n)]
+    xs = [param.initial_x() if x0 is None else _check_x(param, x0, "x0")]
     xs += [param.random_x(r) for r in rngs[1:]]
     jobs = [(ev, i, xs[i], opts) for i in range(starts)]
     it = map(_run_start_job, jobs) if executor is None else executor.map(_run_start_job, jobs)
@@ -1077,10 +1100,13 @@ def evaluate(loops, goals, param, x, *, seed: int = 0, min_decay: float = 0.0, w
         ``max_soft``, ``hard_feasible``, ``binding_hard``, ``stable``,
         ``worst_abscissa``, ``params`` and ``blocks``, as in :class:`TuneResult`.
     """
+    min_decay = _check_min_decay(min_decay)
+    x = _check_x(param, x)
+    seed, wc_random = _check_count("seed", seed, 0), _check_count("wc_random", wc_random, 0)
     ev = Evaluator(loops, goals, param, min_decay=min_decay)
     if ev.rescaled:                     # Margins(scaling="optimal"): the scalings optimal at x
-        _rescale(ev, np.asarray(x, float), DEFAULTS, reset=True)
-    return _report(ev, np.asarray(x, float), param, min_decay, seed, wc_random)
+        _rescale(ev, x, DEFAULTS, reset=True)
+    return _report(ev, x, param, min_decay, seed, wc_random)
 
 
 # ----------------------------------------------------------------------------------------------
