@@ -429,8 +429,8 @@ def test_hinfstruct_starts_from_an_observer_where_no_random_start_stabilises():
     with pytest.raises(RuntimeError, match="P can be stabilised .* by a controller of its order 3"):
         hinfstruct(_HARD, 1, 1, order=0, starts=3, seed=0)
     unreachable = ct.ss([[1.0, 0.0], [0.0, -1.0]], [[0.0, 0.0], [1.0, 1.0]], np.eye(2), np.zeros((2, 2)))
-    with pytest.raises(RuntimeError, match="no controller can stabilise P: its unstable mode.* 1 not "
-                                           "controllable from u"):
+    with pytest.raises(RuntimeError, match="no start could be stabilised, and no controller can: P's "
+                                           "unstable mode.* 1 not controllable from u"):
         hinfstruct(unreachable, 1, 1, order=2, starts=2)
 
 

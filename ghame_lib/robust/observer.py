@@ -6,8 +6,9 @@ is controllable from ``u`` and observable from ``y`` (the PBH tests of :func:`un
 :func:`observer_controller` builds one: state feedback ``u = F xh`` and an observer
 ``xh' = A xh + B2 u + L (C2 xh + D22 u - y)``, with ``F`` and ``L`` from the LQR Riccati equations with
 unit weights, so that the closed-loop poles are those of ``A + B2 F`` and ``A + L C2`` (the separation
-principle).  :func:`ghame_lib.robust.tune.hinfstruct` starts a controller of at least the plant's order
-there, and names the modes that no controller can stabilise when every start fails.
+principle).  When no start can be stabilised, :func:`ghame_lib.robust.tune.hinfstruct` tunes a
+controller of at least the plant's order from there, or names the modes that no controller can
+stabilise.
 
 Examples
 --------

@@ -1216,7 +1216,8 @@ def hinfstruct(P, nmeas: int, ncon: int, *, order: int = 0, block=None, starts: 
         if modes:
             why = "; ".join((f"{lam.real:.4g}" if lam.imag == 0 else f"{lam.real:.4g}{lam.imag:+.4g}j") + f" {what}"
                             for what, lam in modes)
-            raise RuntimeError(f"no controller can stabilise P: its unstable mode(s) {why}") from None
+            raise RuntimeError(f"no start could be stabilised, and no controller can: P's unstable mode(s) "
+                               f"{why}") from None
         # every unstable mode is reachable: a controller of the plant's order or more starts from an
         # observer-based stabilising one (the random starts have failed already)
         start = observer_controller(A, B2, C2, D22, block.order) if isinstance(block, TunableSS) and \
