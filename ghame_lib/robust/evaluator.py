@@ -130,7 +130,10 @@ class BlockMatrices:
         return self._model(th) if self.kind != "general" else self._direct(th)
 
     def derivatives(self, x):
-        """``d(Ak, Bk, Ck, Dk)/dx``, each of shape ``(nx,) + matrix shape``."""
+        """``d(Ak, Bk, Ck, Dk)/dx``, each of shape ``(nx,) + matrix shape`` (constant, and computed once,
+        for affine blocks; do not modify the arrays)."""
+        if self.kind == "affine" and getattr(self, "_constant_derivatives", None) is not None:
+            return self._constant_derivatives
         th = self.param.theta(x)
         N = self.param.N
         if self.kind == "general":
@@ -150,7 +153,10 @@ class BlockMatrices:
                 if self.K2 is not None:
                     d = d + np.tensordot(th, self.K2[i], axes=(0, 1))
                 dth.append(d)
-        return tuple(contract(N.T, d) for d in dth)
+        out = tuple(contract(N.T, d) for d in dth)
+        if self.kind == "affine":
+            self._constant_derivatives = out
+        return out
 
 
 class ScheduledBlockMatrices:
@@ -629,35 +635,34 @@ def _parabolic_max(fun, a, fa, m, fm, b, fb, iters, rtol=1e-12):
     act = np.arange(m.size)
     A, B, M, FM = np.array(a, float), np.array(b, float), m.copy(), fm.copy()
     U, FU, V, FV = A.copy(), np.array(fa, float), B.copy(), np.array(fb, float)
-    for _ in range(iters):
-        if act.size == 0:
-            break
-        with np.errstate(all="ignore"):
+    with np.errstate(all="ignore"):             # once for the loop (a parabola may be degenerate)
+        for _ in range(iters):
+            if act.size == 0:
+                break
             num = (M - U) ** 2 * (FM - FV) - (M - V) ** 2 * (FM - FU)
             den = (M - U) * (FM - FV) - (M - V) * (FM - FU)
             p = M - 0.5 * num / den
-        golden = B - M > M - A
-        pg = np.where(golden, M + (1 - _GOLDEN) * (B - M), M - (1 - _GOLDEN) * (M - A))
-        tiny = 1e-12 * np.maximum(np.abs(M), 1e-12)
-        bad = ~np.isfinite(p) | (p <= A + tiny) | (p >= B - tiny) | (np.abs(p - M) < tiny)
-        p = np.where(bad, pg, p)
-        fp = fun(p, act)
-        up = fp > FM
-        left = p < M
-        # the bracket keeps the maximum inside
-        A, B = (np.where(up, np.where(left, A, M), np.where(left, p, A)),
-                np.where(up, np.where(left, M, B), np.where(left, B, p)))
-        # the parabola's points: the best and the two most recent others
-        V, FV = U, FU
-        U, FU = np.where(up, M, p), np.where(up, FM, fp)
-        with np.errstate(invalid="ignore"):
+            golden = B - M > M - A
+            pg = np.where(golden, M + (1 - _GOLDEN) * (B - M), M - (1 - _GOLDEN) * (M - A))
+            tiny = 1e-12 * np.maximum(np.abs(M), 1e-12)
+            bad = ~np.isfinite(p) | (p <= A + tiny) | (p >= B - tiny) | (np.abs(p - M) < tiny)
+            p = np.where(bad, pg, p)
+            fp = fun(p, act)
+            up = fp > FM
+            left = p < M
+            # the bracket keeps the maximum inside
+            A, B = (np.where(up, np.where(left, A, M), np.where(left, p, A)),
+                    np.where(up, np.where(left, M, B), np.where(left, B, p)))
+            # the parabola's points: the best and the two most recent others
+            V, FV = U, FU
+            U, FU = np.where(up, M, p), np.where(up, FM, fp)
             flat = ~bad & (np.abs(fp - FM) <= rtol * np.abs(FM))
-        M, FM = np.where(up, p, M), np.where(up, fp, FM)
-        done = flat | (B - A <= 1e-9 * np.maximum(M, 1e-9))
-        if np.any(done):
-            m[act[done]], fm[act[done]] = M[done], FM[done]
-            keep = ~done
-            act, A, B, M, FM, U, FU, V, FV = (v[keep] for v in (act, A, B, M, FM, U, FU, V, FV))
+            M, FM = np.where(up, p, M), np.where(up, fp, FM)
+            done = flat | (B - A <= 1e-9 * np.maximum(M, 1e-9))
+            if np.any(done):
+                m[act[done]], fm[act[done]] = M[done], FM[done]
+                keep = ~done
+                act, A, B, M, FM, U, FU, V, FV = (v[keep] for v in (act, A, B, M, FM, U, FU, V, FV))
     m[act], fm[act] = M, FM
     return m, fm
 
@@ -991,7 +996,8 @@ class Evaluator:
         for j, gi in enumerate(grp):
             sl = slice(cuts[j], cuts[j + 1])
             v, f = vals[sl], freqs[sl]
-            cols = np.r_[np.arange(widths[j]), np.arange(max(widths), v.shape[1])] if widths else slice(None)
+            cols = (np.concatenate((np.arange(widths[j]), np.arange(max(widths), v.shape[1]))) if widths
+                    else slice(None))
             v, f = v[:, cols], f[:, cols]
             out["values"][gi] = np.max(v, axis=1)
             out["freqs"][gi] = f
