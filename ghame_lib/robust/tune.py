@@ -1205,8 +1205,11 @@ def hinfstruct(P, nmeas: int, ncon: int, *, order: int = 0, block=None, starts: 
     loop = LoopModel([G], [block], w, z, name="P")
     goal = Gain("||T_zw||_inf", w, z, 1.0, role="soft")
     param = Parametrization([block])
-    run = lambda **kw: tune([loop], [goal], param, seed=seed, executor=executor, progress=progress,  # noqa: E731
-                            uncertainty=False, **kw, **options)
+
+    def run(**kw):
+        return tune([loop], [goal], param, seed=seed, executor=executor, progress=progress, uncertainty=False,
+                    **kw, **options)
+
     try:
         res = run(starts=starts)
     except RuntimeError as exc:
