@@ -197,7 +197,9 @@ def test_block_signals_and_order_are_checked():
         TunableGain("K", ["e", "e"], ["u"])
     with pytest.raises(ValueError, match="block 'F': outputs = None"):
         TunableTF("F", "e", None, num=[1.0], den=[1.0, 1.0])
-    for order in (-1, 1.5, True):
-        with pytest.raises(ValueError, match=f"order = {order!r} must be an integer >= 0"):
+    with pytest.raises(ValueError, match="TunableSS 'K': order = -1 must be at least 0"):
+        TunableSS("K", "y", "u", order=-1)
+    for order in (1.5, True):
+        with pytest.raises(TypeError, match=f"TunableSS 'K': order = {order!r} must be an integer"):
             TunableSS("K", "y", "u", order=order)
     assert TunableSS("K", "y", "u", order=np.int64(2)).order == 2

@@ -132,7 +132,7 @@ def test_analyses_refuse_what_they_cannot_bound():
         worst_case_gain(unc, gap=float("nan"))
     with pytest.raises(ValueError, match="time_budget_s = 0 must be a finite number > 0"):
         worst_case_gain(unc, time_budget_s=0)
-    with pytest.raises(ValueError, match="max_boxes = 0 must be an integer >= 1"):
+    with pytest.raises(ValueError, match="max_boxes = 0 must be at least 1"):
         robust_stability(unc, max_boxes=0)
     with pytest.raises(ValueError, match="k_max = 0 must be a finite number > 0"):
         robust_stability(unc, k_max=0)

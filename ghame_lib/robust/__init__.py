@@ -15,6 +15,8 @@
   standard-form entry ``hinfstruct(P, nmeas, ncon)``;
 * :mod:`~ghame_lib.robust.observer` -- observer-based stabilising controllers and the PBH test of which
   unstable modes no controller can reach;
+* :mod:`~ghame_lib.robust.arguments` -- the checks of integer and real arguments, with messages that
+  name them;
 * :mod:`~ghame_lib.robust.lft` -- LFT form of models affine in real parameters;
 * :mod:`~ghame_lib.robust.mu` -- mixed real/complex mu bounds and their certificate over all frequencies;
 * :mod:`~ghame_lib.robust.robustness` -- guaranteed robust stability, worst-case gain and worst-case disk

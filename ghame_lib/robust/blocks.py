@@ -30,6 +30,8 @@ import control as ct
 import numpy as np
 import scipy.linalg as sla
 
+from ghame_lib.robust.arguments import count
+
 
 def _signals(block, what, x):
     """Signal names of a block's ``what`` (inputs or outputs): one name or a list of distinct names."""
@@ -296,9 +298,7 @@ class TunableSS(Block):
     def __init__(self, name, inputs, outputs, order, initial=None, feedthrough=True, structure="full"):
         self.name = name
         self.inputs, self.outputs = _signals(name, "inputs", inputs), _signals(name, "outputs", outputs)
-        if isinstance(order, bool) or not isinstance(order, (int, np.integer)) or order < 0:
-            raise ValueError(f"TunableSS {name!r}: order = {order!r} must be an integer >= 0")
-        n, nu, ny = int(order), len(self.inputs), len(self.outputs)
+        n, nu, ny = count(f"TunableSS {name!r}: order", order, 0), len(self.inputs), len(self.outputs)
         self.order, self._dims = n, (n, nu, ny)
         if structure not in ("full", "tridiag", "companion"):
             raise ValueError(f"TunableSS {name!r}: structure = {structure!r} must be 'full', 'tridiag' "

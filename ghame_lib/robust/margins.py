@@ -38,6 +38,7 @@ import control as ct
 import numpy as np
 from scipy.optimize import minimize, minimize_scalar
 
+from ghame_lib.robust.arguments import number
 from ghame_lib.robust.hinf import check_system, freqresp
 
 try:  # SLICOT through slycot: mu upper bound
@@ -278,9 +279,7 @@ def _matrices(sys, skew: float = 0.0):
     """The loop's ``(A, B, C, D)``, refusing what the margins cannot treat: a discrete-time or
     non-finite loop, a skew that is not a finite number."""
     check_system(sys, "the loop")
-    if isinstance(skew, bool) or not isinstance(skew, (int, float, np.integer, np.floating)) \
-            or not np.isfinite(skew):
-        raise ValueError(f"skew = {skew!r} must be a finite number")
+    number("skew", skew)
     sys = ct.ss(sys)
     return (np.asarray(sys.A, float), np.asarray(sys.B, float),
             np.asarray(sys.C, float), np.asarray(sys.D, float))

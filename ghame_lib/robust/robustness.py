@@ -36,6 +36,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ghame_lib.robust.arguments import count, number
 from ghame_lib.robust.hinf import hinf_norm
 from ghame_lib.robust.lft import affine_terms, lft_from_affine
 from ghame_lib.robust.mu import Block, certify_frequencies
@@ -135,12 +136,9 @@ class _Problem:
 def _check_budget(gap, time_budget_s, max_boxes):
     """The branch-and-bound settings every analysis takes: a gap >= 0, a positive time budget [s], a
     positive box count."""
-    for name, v, ok in (("gap", gap, lambda v: v >= 0), ("time_budget_s", time_budget_s, lambda v: v > 0)):
-        if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)) or not np.isfinite(v) \
-                or not ok(v):
-            raise ValueError(f"{name} = {v!r} must be a finite number " + (">= 0" if name == "gap" else "> 0"))
-    if isinstance(max_boxes, bool) or not isinstance(max_boxes, (int, np.integer)) or max_boxes < 1:
-        raise ValueError(f"max_boxes = {max_boxes!r} must be an integer >= 1")
+    number("gap", gap, lo=0)
+    number("time_budget_s", time_budget_s, lo=0, strict=True)
+    count("max_boxes", max_boxes, 1)
 
 
 _ROOT_SCALINGS = 80
@@ -574,9 +572,7 @@ def robust_stability(unc, feedback: bool = True, gap: float = 0.02, k_max: float
     """
     t0 = time.perf_counter()
     _check_budget(gap, time_budget_s, max_boxes)
-    if isinstance(k_max, bool) or not isinstance(k_max, (int, float, np.integer, np.floating)) \
-            or not np.isfinite(k_max) or k_max <= 0:
-        raise ValueError(f"k_max = {k_max!r} must be a finite number > 0")
+    number("k_max", k_max, lo=0, strict=True)
     prob = _Problem(unc, (lambda lft: lft.feedback()) if feedback else None)
     p = prob.p
     if not _stable(prob.full.A):

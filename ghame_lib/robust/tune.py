@@ -81,6 +81,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.optimize as so
 
+from ghame_lib.robust.arguments import count, number
 from ghame_lib.robust.evaluator import Evaluator
 from ghame_lib.robust.goals import Gain
 from ghame_lib.robust.worstcase import maximise_batch
@@ -880,23 +881,6 @@ def _check_x(param, x, name="x"):
     return v
 
 
-def _check_min_decay(min_decay):
-    if isinstance(min_decay, bool) or not isinstance(min_decay, (int, float, np.integer, np.floating)):
-        raise TypeError(f"min_decay = {min_decay!r} must be a number")
-    if not np.isfinite(min_decay) or min_decay < 0:
-        raise ValueError(f"min_decay = {min_decay} must be a finite number >= 0")
-    return float(min_decay)
-
-
-def _check_count(name, value, lo, hi=None):
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
-        raise TypeError(f"{name} = {value!r} must be an integer")
-    if value < lo or (hi is not None and value > hi):
-        raise ValueError(f"{name} = {value} must be between {lo} and {hi}" if hi is not None
-                         else f"{name} = {value} must be at least {lo}")
-    return int(value)
-
-
 def tune(loops, goals, param, *, starts: int = 20, seed: int = 0, executor=None, progress: bool = True,
          min_decay: float = 0.0, uncertainty: bool = True, refine: int = 2, max_rounds: int = 8,
          wc_rtol: float = 2e-3, wc_random: int = 16, x0=None, **options) -> TuneResult:
@@ -951,17 +935,17 @@ def tune(loops, goals, param, *, starts: int = 20, seed: int = 0, executor=None,
     opts = _check_options(options)
     if opts["hard_levels"] not in ("common", "per_goal"):
         raise ValueError(f"hard_levels = {opts['hard_levels']!r} must be 'common' or 'per_goal'")
-    starts = _check_count("starts", starts, 1, 100000)
-    refine = _check_count("refine", refine, 1)
-    max_rounds = _check_count("max_rounds", max_rounds, 0)
-    wc_random = _check_count("wc_random", wc_random, 0)
-    seed = _check_count("seed", seed, 0)
+    starts = count("starts", starts, 1, 100000)
+    refine = count("refine", refine, 1)
+    max_rounds = count("max_rounds", max_rounds, 0)
+    wc_random = count("wc_random", wc_random, 0)
+    seed = count("seed", seed, 0)
     if opts["start_slsqp_iter"] is None:
         opts["start_slsqp_iter"] = opts["slsqp_iter"]
     elif isinstance(opts["start_slsqp_iter"], str) and opts["start_slsqp_iter"] == "auto":
         opts["start_slsqp_iter"] = min(opts["slsqp_iter"], max(15, 300 // starts))
-    opts["start_slsqp_iter"] = _check_count("start_slsqp_iter", opts["start_slsqp_iter"], 1)
-    min_decay = _check_min_decay(min_decay)
+    opts["start_slsqp_iter"] = count("start_slsqp_iter", opts["start_slsqp_iter"], 1)
+    min_decay = number("min_decay", min_decay, lo=0)
     if executor is not None and not callable(getattr(executor, "map", None)):
         raise TypeError(f"executor must be a concurrent.futures.Executor (or have its map), got a "
                         f"{type(executor).__name__}")
@@ -1100,9 +1084,9 @@ def evaluate(loops, goals, param, x, *, seed: int = 0, min_decay: float = 0.0, w
         ``max_soft``, ``hard_feasible``, ``binding_hard``, ``stable``,
         ``worst_abscissa``, ``params`` and ``blocks``, as in :class:`TuneResult`.
     """
-    min_decay = _check_min_decay(min_decay)
+    min_decay = number("min_decay", min_decay, lo=0)
     x = _check_x(param, x)
-    seed, wc_random = _check_count("seed", seed, 0), _check_count("wc_random", wc_random, 0)
+    seed, wc_random = count("seed", seed, 0), count("wc_random", wc_random, 0)
     ev = Evaluator(loops, goals, param, min_decay=min_decay)
     if ev.rescaled:                     # Margins(scaling="optimal"): the scalings optimal at x
         _rescale(ev, x, DEFAULTS, reset=True)
@@ -1180,12 +1164,11 @@ def hinfstruct(P, nmeas: int, ncon: int, *, order: int = 0, block=None, starts: 
         raise ValueError(f"P has {P.noutputs} output(s) and {P.ninputs} input(s); the standard form needs at "
                          f"least one performance output z besides the measurements y and one exogenous "
                          f"input w besides the controls u")
-    nmeas = _check_count("nmeas", nmeas, 1, P.noutputs - 1)
-    ncon = _check_count("ncon", ncon, 1, P.ninputs - 1)
+    nmeas = count("nmeas", nmeas, 1, P.noutputs - 1)
+    ncon = count("ncon", ncon, 1, P.ninputs - 1)
     nw, nz = P.ninputs - ncon, P.noutputs - nmeas
-    A, B2, C2, D22 = (np.asarray(m, float) for m in (P.A, P.B[:, nw:], P.C[nz:], P.D[nz:, nw:]))
     if block is None:
-        order = _check_count("order", order, 0)
+        order = count("order", order, 0)
         y = [f"y{i}" for i in range(nmeas)]
         u = [f"u{i}" for i in range(ncon)]
         block = TunableGain("K", y, u) if order == 0 else TunableSS("K", y, u, order=order)
@@ -1215,6 +1198,7 @@ def hinfstruct(P, nmeas: int, ncon: int, *, order: int = 0, block=None, starts: 
     except RuntimeError as exc:
         if "no start could be stabilised" not in str(exc):
             raise
+        A, B2, C2, D22 = (np.asarray(m, float) for m in (P.A, P.B[:, nw:], P.C[nz:], P.D[nz:, nw:]))
         modes = unstabilisable_modes(A, B2, C2)
         if modes:
             why = "; ".join((f"{lam.real:.4g}" if lam.imag == 0 else f"{lam.real:.4g}{lam.imag:+.4g}j") + f" {what}"
